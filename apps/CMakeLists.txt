@@ -1,0 +1,18 @@
+# The treemesh CLI: main.cpp plus one cmd_*.cpp per subcommand; each registers itself
+# (see apps/command.hpp). Files under apps/torch/ need LibTorch.
+file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(TREEMESH_WITH_TORCH AND TARGET treemesh_torch)
+  file(GLOB APP_TORCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/torch/*.cpp)
+  list(APPEND APP_SOURCES ${APP_TORCH_SOURCES})
+endif()
+add_executable(treemesh ${APP_SOURCES})
+target_include_directories(treemesh PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(treemesh PRIVATE treemesh_core CLI11::CLI11)
+if(TREEMESH_WITH_TORCH AND TARGET treemesh_torch)
+  target_link_libraries(treemesh PRIVATE treemesh_torch)
+  target_compile_definitions(treemesh PRIVATE TREEMESH_HAVE_TORCH=1)
+endif()
+if(TCMALLOC_LIB)
+  target_link_options(treemesh PRIVATE -Wl,--no-as-needed)
+  target_link_libraries(treemesh PRIVATE ${TCMALLOC_LIB})
+endif()

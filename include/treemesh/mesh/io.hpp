@@ -1,0 +1,25 @@
+#pragma once
+// Reading meshes (everything assimp reads, plus the game formats of data/) and writing
+// OBJ, PLY and GLB. Writers are atomic: they write PATH.tmp-XXXX and rename it over PATH.
+#include <string>
+
+#include "treemesh/mesh/mesh.hpp"
+
+namespace treemesh {
+
+// Reads every mesh of the scene in `path`, applies node transforms, triangulates polygons,
+// and merges them into one Mesh (vertices are not welded here; see clean_and_sort).
+// Throws Error: "PATH: cannot read: REASON", "PATH: no triangles", "PATH: vertex 12 is NaN".
+// [O(file size)]
+Mesh read_mesh(const std::string& path);
+
+// Writes by extension: .obj, .ply (binary little endian), .glb. [O(V + F)]
+void write_mesh(const Mesh& m, const std::string& path);
+
+// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
+void write_file_atomic(const std::string& path, const std::string& bytes);
+
+// Reads a whole file; throws Error "PATH: cannot open: REASON". [O(size)]
+std::string read_file(const std::string& path);
+
+}  // namespace treemesh

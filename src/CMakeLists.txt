@@ -1,0 +1,29 @@
+# treemesh_core: mesh pipeline, tokenizer, data and evaluation. No LibTorch.
+file(GLOB CORE_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/mesh/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/token/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/data/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)
+add_library(treemesh_core STATIC ${CORE_SOURCES})
+target_include_directories(treemesh_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(treemesh_core
+  PUBLIC fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE assimp::assimp meshoptimizer::meshoptimizer nanoflann::nanoflann ZLIB::ZLIB)
+target_compile_definitions(treemesh_core PUBLIC TREEMESH_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+
+# treemesh_torch: model, checkpoints, generation, training (LibTorch).
+if(TREEMESH_WITH_TORCH)
+  find_package(Torch REQUIRED)
+  file(GLOB TORCH_SOURCES CONFIGURE_DEPENDS
+    ${CMAKE_CURRENT_SOURCE_DIR}/model/*.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/train/*.cpp)
+  if(TORCH_SOURCES)
+    add_library(treemesh_torch STATIC ${TORCH_SOURCES})
+    target_link_libraries(treemesh_torch PUBLIC treemesh_core ${TORCH_LIBRARIES})
+    target_compile_options(treemesh_torch PRIVATE -Wno-unused-parameter -Wno-sign-compare)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
+      target_precompile_headers(treemesh_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
+    endif()
+  endif()
+endif()

@@ -1,0 +1,29 @@
+include(GoogleTest)
+# Core tests: every tests/core/*_test.cpp, one binary, each TEST its own ctest entry.
+file(GLOB CORE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
+add_executable(treemesh_core_tests ${CORE_TESTS})
+target_link_libraries(treemesh_core_tests PRIVATE treemesh_core GTest::gtest_main)
+target_include_directories(treemesh_core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(treemesh_core_tests PRIVATE
+  TREEMESH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
+  TREEMESH_CLI="$<TARGET_FILE:treemesh>")
+add_dependencies(treemesh_core_tests treemesh)
+gtest_discover_tests(treemesh_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
+
+if(TREEMESH_WITH_TORCH AND TARGET treemesh_torch)
+  file(GLOB TORCH_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/torch/*.cpp)
+  if(TORCH_TESTS)
+    add_executable(treemesh_torch_tests ${TORCH_TESTS})
+    target_link_libraries(treemesh_torch_tests PRIVATE treemesh_torch GTest::gtest_main)
+    target_include_directories(treemesh_torch_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(treemesh_torch_tests PRIVATE
+      TREEMESH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
+      TREEMESH_CLI="$<TARGET_FILE:treemesh>")
+    add_dependencies(treemesh_torch_tests treemesh)
+    if(TCMALLOC_LIB)
+      target_link_options(treemesh_torch_tests PRIVATE -Wl,--no-as-needed)
+      target_link_libraries(treemesh_torch_tests PRIVATE ${TCMALLOC_LIB})
+    endif()
+    gtest_discover_tests(treemesh_torch_tests DISCOVERY_TIMEOUT 120 PROPERTIES LABELS torch)
+  endif()
+endif()
