@@ -4,7 +4,8 @@ file(GLOB CORE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/mesh/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/token/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/data/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/ckpt/*.cpp)
 add_library(treemesh_core STATIC ${CORE_SOURCES})
 target_include_directories(treemesh_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(treemesh_core
