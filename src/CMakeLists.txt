@@ -15,7 +15,8 @@ target_compile_definitions(treemesh_core PUBLIC TREEMESH_SHARED_DIR="${PROJECT_S
 
 # treemesh_torch: model, checkpoints, generation, training (LibTorch).
 if(TREEMESH_WITH_TORCH)
-  find_package(Torch REQUIRED)
+  # GLOBAL: apps/ and tests/ link treemesh_torch, whose usage names the imported torch targets
+  find_package(Torch REQUIRED GLOBAL)
   file(GLOB TORCH_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/model/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/train/*.cpp)

@@ -1,0 +1,27 @@
+#pragma once
+// KV cache of the decoder: per attention layer one preallocated K and V tensor of
+// [1, H, capacity, h]. Slot s holds the keys/values of decoder position s (prefix first,
+// then one slot per generated step). A step writes its own slot, so re-running a step
+// overwrites it and nothing stale survives; nothing is ever concatenated.
+#include <vector>
+
+#include <torch/types.h>
+
+namespace treemesh {
+
+struct KVCache {
+  std::vector<torch::Tensor> k, v;  // per attention layer: [1, H, capacity, h]
+  int64_t capacity = 0;             // slots allocated (prefix + maximum steps)
+  int64_t prefix_len = 0;           // slots [0, prefix_len) hold the point-cloud prefix
+  int64_t length = 0;               // slots [0, length) are valid
+
+  // Allocates `layers` K/V tensors of capacity slots (uninitialised). [O(capacity)]
+  void allocate(int64_t layers, int64_t heads, int64_t head_dim, int64_t capacity_slots,
+                torch::TensorOptions options);
+  // Bytes held by all K and V tensors.
+  int64_t bytes() const;
+  // Bytes a step at slot `slot` reads from the cache (K and V of slots [0, slot]).
+  int64_t bytes_read_at(int64_t slot) const;
+};
+
+}  // namespace treemesh

@@ -1,0 +1,236 @@
+#pragma once
+// The TreeMeshGPT network in LibTorch (spec section 4): point-cloud encoder, Transformer
+// decoder with a prefix-full / sequence-causal mask, hierarchical z -> y -> x heads.
+// Module and parameter names reproduce the reference state-dict keys exactly, so that
+// named_parameters() plus named_buffers() list the 291 keys of treemeshgpt_7bit.pt.
+//
+// Shapes: B batch, P prefix length (latent queries M), N sequence length, D width,
+// C point width, H heads, h head width, Q = 2^quant_bits.
+#include <torch/torch.h>
+
+#include "treemesh/model/kv_cache.hpp"
+#include "treemesh/model/model_config.hpp"
+
+namespace treemesh {
+
+// LayerNorm without affine terms, eps 1e-5, times (gamma + 1). Key: "gamma" [D].
+// Computed in fp32 whatever the input dtype (bf16 inference keeps norm statistics exact).
+class GammaNormImpl : public torch::nn::Module {
+ public:
+  explicit GammaNormImpl(int64_t dim);
+  torch::Tensor forward(const torch::Tensor& x);  // [..., D] -> [..., D], x's dtype
+  torch::Tensor gamma;
+};
+TORCH_MODULE(GammaNorm);
+
+// A module holding one child under the name "0" (x-transformers' norms ModuleList slot).
+class NormSlotImpl : public torch::nn::Module {
+ public:
+  explicit NormSlotImpl(int64_t dim) : norm(register_module("0", GammaNorm(dim))) {}
+  GammaNorm norm;
+};
+TORCH_MODULE(NormSlot);
+
+// PointEmbed: basis [3, 24] buffer, mlp Linear(51 -> C).
+class PointEmbedImpl : public torch::nn::Module {
+ public:
+  explicit PointEmbedImpl(int64_t out_dim);
+  torch::Tensor forward(const torch::Tensor& xyz);  // [..., 3] float -> [..., C]
+  torch::Tensor basis;
+  torch::nn::Linear mlp{nullptr};
+};
+TORCH_MODULE(PointEmbed);
+
+// The encoder's cross-attention block (keys norm, norm_context, fn.{to_q,to_kv,to_out}).
+class CrossAttentionFnImpl : public torch::nn::Module {
+ public:
+  explicit CrossAttentionFnImpl(int64_t dim);
+  torch::nn::Linear to_q{nullptr}, to_kv{nullptr}, to_out{nullptr};
+};
+TORCH_MODULE(CrossAttentionFn);
+
+class CrossAttentionBlockImpl : public torch::nn::Module {
+ public:
+  explicit CrossAttentionBlockImpl(int64_t dim);
+  // queries [B, M, C], context [B, N, C] -> [B, M, C] (attention output, no residual)
+  torch::Tensor forward(const torch::Tensor& queries, const torch::Tensor& context);
+  torch::nn::LayerNorm norm{nullptr}, norm_context{nullptr};
+  CrossAttentionFn fn{nullptr};
+  int64_t dim;
+};
+TORCH_MODULE(CrossAttentionBlock);
+
+// GEGLU feed-forward with keys net.0 (C -> 8C) and net.2 (4C -> C).
+class GegluNetImpl : public torch::nn::Module {
+ public:
+  GegluNetImpl(int64_t dim, int64_t inner);
+  torch::nn::Linear in{nullptr}, out{nullptr};
+};
+TORCH_MODULE(GegluNet);
+
+class GegluFnImpl : public torch::nn::Module {
+ public:
+  explicit GegluFnImpl(int64_t dim) : net(register_module("net", GegluNet(dim, 4 * dim))) {}
+  GegluNet net;
+};
+TORCH_MODULE(GegluFn);
+
+class FeedForwardBlockImpl : public torch::nn::Module {
+ public:
+  explicit FeedForwardBlockImpl(int64_t dim);
+  torch::Tensor forward(const torch::Tensor& x);  // [.., C] -> [.., C] (no residual)
+  torch::nn::LayerNorm norm{nullptr};
+  GegluFn fn{nullptr};
+};
+TORCH_MODULE(FeedForwardBlock);
+
+// to_latent: "0" LayerNorm(C), "1" Linear(C -> latent_dim).
+class ToLatentImpl : public torch::nn::Module {
+ public:
+  ToLatentImpl(int64_t dim, int64_t latent_dim);
+  torch::nn::LayerNorm norm{nullptr};
+  torch::nn::Linear proj{nullptr};
+};
+TORCH_MODULE(ToLatent);
+
+class CloudEncoderImpl : public torch::nn::Module {
+ public:
+  explicit CloudEncoderImpl(const ModelConfig& c);
+  // points [B, N, 3] in [-0.5, 0.5] -> latents [B, M, latent_dim]. [O(B M N C)]
+  torch::Tensor forward(const torch::Tensor& points);
+  PointEmbed point_embed{nullptr};
+  torch::Tensor Q;  // [M, C] learned queries
+  CrossAttentionBlock cross_attn{nullptr};
+  FeedForwardBlock cross_ff{nullptr};
+  ToLatent to_latent{nullptr};
+};
+TORCH_MODULE(CloudEncoder);
+
+// Decoder self-attention (keys to_q, to_k, to_v, to_out; no biases).
+class SelfAttentionImpl : public torch::nn::Module {
+ public:
+  SelfAttentionImpl(int64_t dim, int64_t heads, int64_t head_dim);
+  torch::nn::Linear to_q{nullptr}, to_k{nullptr}, to_v{nullptr}, to_out{nullptr};
+  int64_t heads, head_dim;
+};
+TORCH_MODULE(SelfAttention);
+
+// GLU: "proj" Linear(D -> 8D); value * gelu(gate).
+class GluImpl : public torch::nn::Module {
+ public:
+  GluImpl(int64_t dim, int64_t inner) : proj(register_module("proj", torch::nn::Linear(dim, 2 * inner))) {}
+  torch::nn::Linear proj;
+};
+TORCH_MODULE(Glu);
+
+// ff: "0" GLU, "2" Linear(4D -> D) ("1" is a parameterless dropout in the reference).
+class GluFeedForwardImpl : public torch::nn::Module {
+ public:
+  explicit GluFeedForwardImpl(int64_t dim);
+  torch::Tensor forward(const torch::Tensor& x);  // [.., D] -> [.., D]
+  Glu glu{nullptr};
+  torch::nn::Linear out{nullptr};
+};
+TORCH_MODULE(GluFeedForward);
+
+class FeedForwardFnImpl : public torch::nn::Module {
+ public:
+  explicit FeedForwardFnImpl(int64_t dim) : ff(register_module("ff", GluFeedForward(dim))) {}
+  GluFeedForward ff;
+};
+TORCH_MODULE(FeedForwardFn);
+
+// One decoder layer: "0" norms slot, "1" the branch (attention or feed-forward).
+class AttentionLayerImpl : public torch::nn::Module {
+ public:
+  AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim);
+  NormSlot norms{nullptr};
+  SelfAttention attn{nullptr};
+};
+TORCH_MODULE(AttentionLayer);
+
+class FeedForwardLayerImpl : public torch::nn::Module {
+ public:
+  explicit FeedForwardLayerImpl(int64_t dim);
+  NormSlot norms{nullptr};
+  FeedForwardFn fn{nullptr};
+};
+TORCH_MODULE(FeedForwardLayer);
+
+class DecoderImpl : public torch::nn::Module {
+ public:
+  explicit DecoderImpl(const ModelConfig& c);
+  // Full forward. x [B, P + N, D]; the first `prefix_len` positions attend to each other
+  // fully, the rest attend to the prefix and causally to the sequence. -> [B, P + N, D]
+  // after the final norm. [O(depth (P+N)^2 D)]
+  torch::Tensor forward(const torch::Tensor& x, int64_t prefix_len);
+  // Fills cache positions [0, P) from the prefix x [1, P, D]. Returns nothing: the prefix
+  // outputs are never needed by the heads. [O(depth P^2 D)]
+  void prefill(KVCache& cache, const torch::Tensor& prefix);
+  // One decoder position: x [1, 1, D] at cache slot `slot` (= prefix_len + step index;
+  // writing there overwrites whatever a re-sampled step left). Attends to slots [0, slot].
+  // -> hidden [1, 1, D] after the final norm. [O(depth (D^2 + slot D))]
+  torch::Tensor step(KVCache& cache, const torch::Tensor& x, int64_t slot);
+
+  torch::nn::ModuleList layers{nullptr};
+  std::vector<AttentionLayer> attn_layers;
+  std::vector<FeedForwardLayer> ff_layers;
+  GammaNorm final_norm{nullptr};
+  int64_t heads, head_dim;
+};
+TORCH_MODULE(Decoder);
+
+// Input kinds of the decoder sequence.
+enum class InputKind : int64_t { Sos = 0, Sos2 = 1, Edge = 2 };
+
+class TreeMeshGPTImpl : public torch::nn::Module {
+ public:
+  explicit TreeMeshGPTImpl(const ModelConfig& c);
+  const ModelConfig& config() const { return config_; }
+
+  // points [B, N, 3] -> latents [B, M, latent_dim] (before pc_adapter).
+  torch::Tensor encode_points(const torch::Tensor& points);
+  // latents -> decoder prefix [B, M, D].
+  torch::Tensor prefix_from_latents(const torch::Tensor& latents);
+  // Input embeddings. kind [B, N] (InputKind), u_q and v_q [B, N, 3] quantized (x, y, z)
+  // positions (ignored where the kind does not use them), positions [N] int64 (0 = first
+  // SOS) -> [B, N, D] including the sinusoidal position term, in the model's dtype.
+  torch::Tensor embed_inputs(const torch::Tensor& kind, const torch::Tensor& u_q,
+                             const torch::Tensor& v_q, const torch::Tensor& positions);
+  // Heads. h [.., D] -> z logits [.., Q+2]; y logits [.., Q] given z [..] (int64, 0..Q-1);
+  // x logits [.., Q] given z and y.
+  torch::Tensor logits_z(const torch::Tensor& h);
+  torch::Tensor logits_y(const torch::Tensor& h, const torch::Tensor& z);
+  torch::Tensor logits_x(const torch::Tensor& h, const torch::Tensor& z, const torch::Tensor& y);
+
+  // Sinusoidal position table rows: positions [N] -> [N, D] float32 (the reference's
+  // get_positional_encoding, computed the same way in fp32).
+  torch::Tensor positional_encoding(const torch::Tensor& positions) const;
+
+  torch::Tensor dtype_probe() const { return sos_emb; }  // dtype/device of the weights
+
+  torch::Tensor sos_emb, sos_emb_2;
+  torch::nn::Linear fc_edges{nullptr}, fc_edges_2{nullptr};
+  Decoder decoder{nullptr};
+  torch::nn::Sequential head_coord1{nullptr}, head_coord2{nullptr}, head_coord3{nullptr};
+  torch::nn::Embedding coord1_emb{nullptr}, coord2_emb{nullptr};
+  CloudEncoder pc_encoder{nullptr};
+  torch::nn::Linear pc_adapter{nullptr};
+
+ private:
+  ModelConfig config_;
+};
+TORCH_MODULE(TreeMeshGPT);
+
+// Quantized coordinates -> floats on [-0.5, 0.5] (the reference's dequantize_verts_tensor).
+torch::Tensor dequantize_tensor(const torch::Tensor& q, int bits);
+
+// The state of a model as (key, tensor) pairs in registration order: parameters, then
+// buffers. These are exactly the reference state-dict keys.
+std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& m);
+
+// Sets at::set_num_threads from TREEMESH_THREADS or to min(hardware, 2 on this machine's
+// default). Call once per process before heavy work.
+void init_torch_threads();
+
+}  // namespace treemesh

@@ -1,0 +1,127 @@
+// Training forward: batch assembly and the reference's loss.
+#include "treemesh/model/training_forward.hpp"
+
+#include "treemesh/error.hpp"
+
+namespace treemesh {
+
+namespace {
+constexpr int64_t kIgnore = -100;  // torch cross_entropy's default ignore_index
+}
+
+TrainingBatch make_training_batch(const std::vector<const TrainingExample*>& examples, int quant_bits) {
+  if (examples.empty()) fail("training batch: no examples");
+  const int64_t B = int64_t(examples.size());
+  const int64_t Q = int64_t{1} << quant_bits;
+  int64_t N = 0;
+  const int64_t P = int64_t(examples[0]->points.size());
+  for (int64_t b = 0; b < B; ++b) {
+    N = std::max(N, examples[b]->sequence.size());
+    if (int64_t(examples[b]->points.size()) != P)
+      fail("training batch: example {} has {} points, example 0 has {}", b, examples[b]->points.size(), P);
+    if (examples[b]->sequence.inputs.size() != examples[b]->sequence.targets.size())
+      fail("training batch: example {}: {} inputs but {} targets", b, examples[b]->sequence.inputs.size(),
+           examples[b]->sequence.targets.size());
+  }
+  if (N == 0) fail("training batch: all sequences are empty");
+  auto i64 = torch::TensorOptions().dtype(torch::kLong);
+  TrainingBatch t;
+  t.kind = torch::zeros({B, N}, i64);
+  t.u_q = torch::zeros({B, N, 3}, i64);
+  t.v_q = torch::zeros({B, N, 3}, i64);
+  t.positions = torch::arange(N, i64);
+  t.target_z = torch::full({B, N}, kIgnore, i64);
+  t.target_y = torch::full({B, N}, kIgnore, i64);
+  t.target_x = torch::full({B, N}, kIgnore, i64);
+  t.force_z = torch::zeros({B, N}, i64);
+  t.force_y = torch::zeros({B, N}, i64);
+  t.points = torch::zeros({B, P, 3});
+  auto kind = t.kind.accessor<int64_t, 2>();
+  auto uq = t.u_q.accessor<int64_t, 3>();
+  auto vq = t.v_q.accessor<int64_t, 3>();
+  auto tz = t.target_z.accessor<int64_t, 2>();
+  auto ty = t.target_y.accessor<int64_t, 2>();
+  auto tx = t.target_x.accessor<int64_t, 2>();
+  auto fz = t.force_z.accessor<int64_t, 2>();
+  auto fy = t.force_y.accessor<int64_t, 2>();
+  auto pts = t.points.accessor<float, 3>();
+  for (int64_t b = 0; b < B; ++b) {
+    const auto& ex = *examples[b];
+    const int64_t V = int64_t(ex.vertices.size());
+    auto vertex = [&](int32_t id, int64_t pos, const char* what) -> const IVec3& {
+      if (id < 0 || id >= V)
+        fail("training batch: example {} position {}: {} vertex {} out of range (mesh has {})", b, pos, what, id, V);
+      const IVec3& p = ex.vertices[id];
+      for (int a = 0; a < 3; ++a)
+        if (p[a] < 0 || p[a] >= Q)
+          fail("training batch: example {}: vertex {} coordinate {} outside the {}-bit grid", b, id, p[a], quant_bits);
+      return p;
+    };
+    for (int64_t n = 0; n < ex.sequence.size(); ++n) {
+      const EdgeIn in = ex.sequence.inputs[n];
+      if (in[0] == -1 && in[1] == -1) {
+        kind[b][n] = int64_t(InputKind::Sos);
+      } else if (in[1] == -1) {
+        kind[b][n] = int64_t(InputKind::Sos2);
+        auto& u = vertex(in[0], n, "input");
+        for (int a = 0; a < 3; ++a) uq[b][n][a] = u[a];
+      } else {
+        kind[b][n] = int64_t(InputKind::Edge);
+        auto& u = vertex(in[0], n, "input");
+        auto& v = vertex(in[1], n, "input");
+        for (int a = 0; a < 3; ++a) uq[b][n][a] = u[a], vq[b][n][a] = v[a];
+      }
+      const int32_t target = ex.sequence.targets[n];
+      if (target == kStop) {
+        tz[b][n] = Q;
+        fz[b][n] = Q - 1, fy[b][n] = Q - 1;  // the reference's clamp; masked anyway
+      } else if (target == kEos) {
+        tz[b][n] = Q + 1;
+        fz[b][n] = Q - 1, fy[b][n] = Q - 1;
+      } else {
+        auto& p = vertex(target, n, "target");
+        tz[b][n] = p[2], ty[b][n] = p[1], tx[b][n] = p[0];
+        fz[b][n] = p[2], fy[b][n] = p[1];
+        ++t.vertex_positions;
+      }
+      ++t.positions_counted;
+    }
+    for (int64_t i = 0; i < P; ++i)
+      for (int a = 0; a < 3; ++a) pts[b][i][a] = ex.points[i][a];
+  }
+  return t;
+}
+
+LossParts training_forward(TreeMeshGPTImpl& model, const TrainingBatch& batch) {
+  auto dev = model.dtype_probe().device();
+  auto latents = model.encode_points(batch.points.to(dev));                      // [B, M, L]
+  auto latent_l2 = latents.to(torch::kFloat).pow(2).sum(-1).mean();
+  auto prefix = model.prefix_from_latents(latents);                               // [B, M, D]
+  auto emb = model.embed_inputs(batch.kind, batch.u_q, batch.v_q, batch.positions);  // [B, N, D]
+  const int64_t P = prefix.size(1);
+  auto h = model.decoder->forward(torch::cat({prefix, emb}, 1), P).narrow(1, P, emb.size(1));
+  auto fz = batch.force_z.to(dev), fy = batch.force_y.to(dev);
+  auto lz = model.logits_z(h).to(torch::kFloat);
+  auto ly = model.logits_y(h, fz).to(torch::kFloat);
+  auto lx = model.logits_x(h, fz, fy).to(torch::kFloat);
+  auto ce = [&](const torch::Tensor& logits, const torch::Tensor& target) {
+    // sum over counted positions / count: the reference's masked mean over the batch
+    auto sum = torch::nn::functional::cross_entropy(
+        logits.reshape({-1, logits.size(-1)}), target.to(dev).reshape({-1}),
+        torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kSum).ignore_index(kIgnore));
+    return sum;
+  };
+  LossParts out;
+  out.positions = batch.positions_counted;
+  out.vertex_positions = batch.vertex_positions;
+  out.z = ce(lz, batch.target_z) / double(std::max<int64_t>(1, out.positions));
+  out.y = ce(ly, batch.target_y) / double(std::max<int64_t>(1, out.vertex_positions));
+  out.x = ce(lx, batch.target_x) / double(std::max<int64_t>(1, out.vertex_positions));
+  out.ce = out.z + out.y + out.x;
+  out.latent_l2 = latent_l2;
+  out.total = out.ce + kLatentL2Weight * latent_l2;
+  out.hidden = h;
+  return out;
+}
+
+}  // namespace treemesh

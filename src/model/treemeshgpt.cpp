@@ -1,0 +1,359 @@
+// TreeMeshGPT modules: construction with the reference's key names, full forward with the
+// prefix mask, and single-position decoding against the KV cache.
+#include "treemesh/model/treemeshgpt.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <thread>
+
+#include "treemesh/error.hpp"
+
+namespace treemesh {
+
+namespace F = torch::nn::functional;
+using torch::indexing::Slice;
+
+// ---- small pieces -------------------------------------------------------------------
+
+GammaNormImpl::GammaNormImpl(int64_t dim) {
+  // unit offset: stored gamma starts at 0 and the norm multiplies by (gamma + 1)
+  gamma = register_parameter("gamma", torch::zeros({dim}));
+}
+
+torch::Tensor GammaNormImpl::forward(const torch::Tensor& x) {
+  auto xf = x.to(torch::kFloat);
+  auto n = torch::layer_norm(xf, {xf.size(-1)}, {}, {}, 1e-5);
+  return (n * (gamma.to(torch::kFloat) + 1.0)).to(x.scalar_type());
+}
+
+PointEmbedImpl::PointEmbedImpl(int64_t out_dim) {
+  const int64_t per_axis = kPointEmbedFeatures / 6;  // 8 frequencies per axis
+  auto b = torch::zeros({3, kPointEmbedFeatures / 2});
+  for (int64_t axis = 0; axis < 3; ++axis)
+    for (int64_t k = 0; k < per_axis; ++k)
+      b[axis][axis * per_axis + k] = static_cast<float>(std::pow(2.0, double(k))) * float(M_PI);
+  basis = register_buffer("basis", b);
+  mlp = register_module("mlp", torch::nn::Linear(kPointEmbedFeatures + 3, out_dim));
+}
+
+torch::Tensor PointEmbedImpl::forward(const torch::Tensor& xyz) {
+  // sin/cos of projections up to ~400 rad: always fp32 (bf16 would lose whole radians)
+  auto p = xyz.to(torch::kFloat);
+  auto proj = torch::matmul(p, basis.to(torch::kFloat));
+  auto feats = torch::cat({proj.sin(), proj.cos(), p}, -1);
+  return mlp->forward(feats.to(mlp->weight.scalar_type()));
+}
+
+CrossAttentionFnImpl::CrossAttentionFnImpl(int64_t dim) {
+  to_q = register_module("to_q", torch::nn::Linear(torch::nn::LinearOptions(dim, dim).bias(false)));
+  to_kv = register_module("to_kv", torch::nn::Linear(torch::nn::LinearOptions(dim, 2 * dim).bias(false)));
+  to_out = register_module("to_out", torch::nn::Linear(dim, dim));
+}
+
+CrossAttentionBlockImpl::CrossAttentionBlockImpl(int64_t d) : dim(d) {
+  norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  norm_context = register_module("norm_context", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  fn = register_module("fn", CrossAttentionFn(d));
+}
+
+static torch::Tensor layer_norm_fp32(torch::nn::LayerNorm& ln, const torch::Tensor& x) {
+  auto y = torch::layer_norm(x.to(torch::kFloat), {x.size(-1)}, ln->weight.to(torch::kFloat),
+                             ln->bias.to(torch::kFloat), 1e-5);
+  return y.to(ln->weight.scalar_type());
+}
+
+torch::Tensor CrossAttentionBlockImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
+  auto q = fn->to_q->forward(layer_norm_fp32(norm, queries));          // [B, M, C]
+  auto kv = fn->to_kv->forward(layer_norm_fp32(norm_context, context)).chunk(2, -1);
+  auto scores = torch::matmul(q, kv[0].transpose(-1, -2)).to(torch::kFloat) * (1.0 / std::sqrt(double(dim)));
+  auto attn = torch::softmax(scores, -1).to(q.scalar_type());          // [B, M, N]
+  return fn->to_out->forward(torch::matmul(attn, kv[1]));
+}
+
+GegluNetImpl::GegluNetImpl(int64_t dim, int64_t inner) {
+  in = register_module("0", torch::nn::Linear(dim, 2 * inner));
+  out = register_module("2", torch::nn::Linear(inner, dim));
+}
+
+FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim) {
+  norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  fn = register_module("fn", GegluFn(dim));
+}
+
+// value * gelu(gate) with the first half of the projection the value (exact erf gelu).
+static torch::Tensor glu_gelu(const torch::Tensor& projected) {
+  auto parts = projected.chunk(2, -1);
+  return parts[0] * torch::gelu(parts[1]);
+}
+
+torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) {
+  auto h = fn->net->in->forward(layer_norm_fp32(norm, x));
+  return fn->net->out->forward(glu_gelu(h));
+}
+
+ToLatentImpl::ToLatentImpl(int64_t dim, int64_t latent_dim) {
+  norm = register_module("0", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  proj = register_module("1", torch::nn::Linear(dim, latent_dim));
+}
+
+CloudEncoderImpl::CloudEncoderImpl(const ModelConfig& c) {
+  point_embed = register_module("point_embed", PointEmbed(c.point_width));
+  Q = register_parameter("Q", torch::randn({c.latent_queries, c.point_width}));
+  auto blocks = torch::nn::ModuleList();
+  cross_attn = CrossAttentionBlock(c.point_width);
+  cross_ff = FeedForwardBlock(c.point_width);
+  blocks->push_back(cross_attn);
+  blocks->push_back(cross_ff);
+  register_module("cross_attend_blocks", blocks);
+  to_latent = register_module("to_latent", ToLatent(c.point_width, c.latent_dim));
+}
+
+torch::Tensor CloudEncoderImpl::forward(const torch::Tensor& points) {
+  auto ctx = point_embed->forward(points);                       // [B, N, C]
+  auto q = Q.unsqueeze(0).expand({points.size(0), -1, -1});      // [B, M, C]
+  auto x = cross_attn->forward(q, ctx) + q;
+  x = cross_ff->forward(x) + x;
+  return to_latent->proj->forward(layer_norm_fp32(to_latent->norm, x));
+}
+
+SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd) : heads(h), head_dim(hd) {
+  auto lin = [](int64_t i, int64_t o) { return torch::nn::Linear(torch::nn::LinearOptions(i, o).bias(false)); };
+  to_q = register_module("to_q", lin(dim, h * hd));
+  to_k = register_module("to_k", lin(dim, h * hd));
+  to_v = register_module("to_v", lin(dim, h * hd));
+  to_out = register_module("to_out", lin(h * hd, dim));
+}
+
+GluFeedForwardImpl::GluFeedForwardImpl(int64_t dim) {
+  glu = register_module("0", Glu(dim, 4 * dim));
+  out = register_module("2", torch::nn::Linear(4 * dim, dim));
+}
+
+torch::Tensor GluFeedForwardImpl::forward(const torch::Tensor& x) {
+  return out->forward(glu_gelu(glu->proj->forward(x)));
+}
+
+AttentionLayerImpl::AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim) {
+  norms = register_module("0", NormSlot(dim));
+  attn = register_module("1", SelfAttention(dim, heads, head_dim));
+}
+
+FeedForwardLayerImpl::FeedForwardLayerImpl(int64_t dim) {
+  norms = register_module("0", NormSlot(dim));
+  fn = register_module("1", FeedForwardFn(dim));
+}
+
+// ---- decoder ------------------------------------------------------------------------
+
+DecoderImpl::DecoderImpl(const ModelConfig& c) : heads(c.heads), head_dim(c.head_dim) {
+  layers = register_module("layers", torch::nn::ModuleList());
+  for (int64_t i = 0; i < c.depth; ++i) {
+    attn_layers.push_back(AttentionLayer(c.width, c.heads, c.head_dim));
+    ff_layers.push_back(FeedForwardLayer(c.width));
+    layers->push_back(attn_layers.back());
+    layers->push_back(ff_layers.back());
+  }
+  final_norm = register_module("final_norm", GammaNorm(c.width));
+}
+
+// [B, T, H*h] -> [B, H, T, h]
+static torch::Tensor split_heads(const torch::Tensor& t, int64_t heads) {
+  return t.view({t.size(0), t.size(1), heads, -1}).transpose(1, 2);
+}
+// [B, H, T, h] -> [B, T, H*h]
+static torch::Tensor merge_heads(const torch::Tensor& t) {
+  return t.transpose(1, 2).reshape({t.size(0), t.size(2), -1});
+}
+
+torch::Tensor DecoderImpl::forward(const torch::Tensor& input, int64_t prefix_len) {
+  const int64_t T = input.size(1);
+  auto idx = torch::arange(T, torch::TensorOptions().dtype(torch::kLong).device(input.device()));
+  // allowed(i, j) = j <= i or j < P: prefix rows see the prefix only, sequence rows see
+  // the prefix and the past.
+  auto allowed = (idx.unsqueeze(0) <= idx.unsqueeze(1)) | (idx.unsqueeze(0) < prefix_len);
+  auto blocked = allowed.logical_not();
+  const double scale = 1.0 / std::sqrt(double(head_dim));
+  auto x = input;
+  for (size_t l = 0; l < attn_layers.size(); ++l) {
+    auto& a = attn_layers[l]->attn;
+    auto h = attn_layers[l]->norms->norm->forward(x);
+    auto q = split_heads(a->to_q->forward(h), heads);
+    auto k = split_heads(a->to_k->forward(h), heads);
+    auto v = split_heads(a->to_v->forward(h), heads);
+    auto scores = torch::matmul(q, k.transpose(-1, -2)).to(torch::kFloat) * scale;
+    scores.masked_fill_(blocked, -std::numeric_limits<float>::infinity());
+    auto attn = torch::softmax(scores, -1).to(v.scalar_type());
+    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v)));
+    auto& f = ff_layers[l];
+    x = x + f->fn->ff->forward(f->norms->norm->forward(x));
+  }
+  return final_norm->forward(x);
+}
+
+void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
+  const int64_t P = prefix.size(1);
+  if (prefix.size(0) != 1) fail("KV cache prefill: batch must be 1, got {}", prefix.size(0));
+  if (P > cache.capacity) fail("KV cache prefill: prefix {} exceeds capacity {}", P, cache.capacity);
+  const double scale = 1.0 / std::sqrt(double(head_dim));
+  auto x = prefix;
+  for (size_t l = 0; l < attn_layers.size(); ++l) {
+    auto& a = attn_layers[l]->attn;
+    auto h = attn_layers[l]->norms->norm->forward(x);
+    auto q = split_heads(a->to_q->forward(h), heads);
+    auto k = split_heads(a->to_k->forward(h), heads);
+    auto v = split_heads(a->to_v->forward(h), heads);
+    cache.k[l].narrow(2, 0, P).copy_(k);
+    cache.v[l].narrow(2, 0, P).copy_(v);
+    if (l + 1 == attn_layers.size()) break;  // the last layer's outputs are not needed
+    auto scores = torch::matmul(q, k.transpose(-1, -2)).to(torch::kFloat) * scale;
+    auto attn = torch::softmax(scores, -1).to(v.scalar_type());
+    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v)));
+    auto& f = ff_layers[l];
+    x = x + f->fn->ff->forward(f->norms->norm->forward(x));
+  }
+  cache.prefix_len = P;
+  cache.length = P;
+}
+
+torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int64_t slot) {
+  if (slot < cache.prefix_len || slot >= cache.capacity)
+    fail("KV cache step: slot {} outside [{}, {})", slot, cache.prefix_len, cache.capacity);
+  if (slot > cache.length)
+    fail("KV cache step: slot {} skips unwritten slots (cache holds {})", slot, cache.length);
+  const double scale = 1.0 / std::sqrt(double(head_dim));
+  auto x = input;  // [1, 1, D]
+  for (size_t l = 0; l < attn_layers.size(); ++l) {
+    auto& a = attn_layers[l]->attn;
+    auto h = attn_layers[l]->norms->norm->forward(x);
+    auto q = a->to_q->forward(h).view({1, heads, 1, head_dim});
+    auto k = a->to_k->forward(h).view({1, heads, 1, head_dim});
+    auto v = a->to_v->forward(h).view({1, heads, 1, head_dim});
+    cache.k[l].narrow(2, slot, 1).copy_(k);
+    cache.v[l].narrow(2, slot, 1).copy_(v);
+    auto keys = cache.k[l].narrow(2, 0, slot + 1);    // [1, H, slot+1, h] view, no copy
+    auto values = cache.v[l].narrow(2, 0, slot + 1);
+    auto scores = torch::matmul(q, keys.transpose(-1, -2)).to(torch::kFloat) * scale;
+    auto attn = torch::softmax(scores, -1).to(values.scalar_type());
+    auto out = torch::matmul(attn, values).reshape({1, 1, heads * head_dim});
+    x = x + a->to_out->forward(out);
+    auto& f = ff_layers[l];
+    x = x + f->fn->ff->forward(f->norms->norm->forward(x));
+  }
+  cache.length = slot + 1;
+  return final_norm->forward(x);
+}
+
+// ---- whole model --------------------------------------------------------------------
+
+static torch::nn::Sequential make_head(int64_t in, int64_t dim, int64_t out) {
+  return torch::nn::Sequential(torch::nn::Linear(in, dim), torch::nn::ReLU(), torch::nn::Linear(dim, dim),
+                               torch::nn::ReLU(), torch::nn::Linear(dim, out));
+}
+
+TreeMeshGPTImpl::TreeMeshGPTImpl(const ModelConfig& c) : config_(c) {
+  c.validate();
+  const int64_t D = c.width, C = c.point_width, Q = c.num_classes();
+  sos_emb = register_parameter("sos_emb", torch::randn({D}));
+  fc_edges = register_module("fc_edges", torch::nn::Linear(2 * C, D));
+  sos_emb_2 = register_parameter("sos_emb_2", torch::randn({C}));
+  fc_edges_2 = register_module("fc_edges_2", torch::nn::Linear(2 * C, D));
+  decoder = register_module("decoder", Decoder(c));
+  head_coord1 = register_module("head_coord1", make_head(D, D, Q + 2));
+  coord1_emb = register_module("coord1_emb", torch::nn::Embedding(Q, D));
+  head_coord2 = register_module("head_coord2", make_head(2 * D, D, Q));
+  coord2_emb = register_module("coord2_emb", torch::nn::Embedding(Q, D));
+  head_coord3 = register_module("head_coord3", make_head(3 * D, D, Q));
+  pc_encoder = register_module("pc_encoder", CloudEncoder(c));
+  pc_adapter = register_module("pc_adapter", torch::nn::Linear(c.latent_dim, D));
+}
+
+torch::Tensor TreeMeshGPTImpl::encode_points(const torch::Tensor& points) {
+  return pc_encoder->forward(points.to(sos_emb.device()));
+}
+
+torch::Tensor TreeMeshGPTImpl::prefix_from_latents(const torch::Tensor& latents) {
+  return pc_adapter->forward(latents.to(pc_adapter->weight.scalar_type()));
+}
+
+torch::Tensor dequantize_tensor(const torch::Tensor& q, int bits) {
+  const double range = double((int64_t{1} << bits) - 1);
+  return q.to(torch::kFloat) * (1.0 / range) - 0.5;
+}
+
+torch::Tensor TreeMeshGPTImpl::positional_encoding(const torch::Tensor& positions) const {
+  const int64_t D = config_.width;
+  auto fopt = torch::TensorOptions().dtype(torch::kFloat).device(positions.device());
+  auto div = torch::exp(torch::arange(0, D, 2, fopt) * (-std::log(10000.0) / double(D)));
+  auto arg = positions.to(torch::kFloat).unsqueeze(1) * div.unsqueeze(0);  // [N, D/2]
+  return torch::stack({arg.sin(), arg.cos()}, -1).reshape({positions.size(0), D});
+}
+
+torch::Tensor TreeMeshGPTImpl::embed_inputs(const torch::Tensor& kind, const torch::Tensor& u_q,
+                                            const torch::Tensor& v_q, const torch::Tensor& positions) {
+  const int bits = config_.quant_bits;
+  auto dev = sos_emb.device();
+  auto k = kind.to(dev);
+  auto eu = pc_encoder->point_embed->forward(dequantize_tensor(u_q.to(dev), bits));  // [B, N, C]
+  auto ev = pc_encoder->point_embed->forward(dequantize_tensor(v_q.to(dev), bits));
+  auto edge = fc_edges->forward(torch::cat({eu, ev}, -1)).to(torch::kFloat);
+  auto sos2_in = torch::cat({eu, sos_emb_2.expand_as(eu)}, -1);
+  auto sos2 = fc_edges_2->forward(sos2_in).to(torch::kFloat);
+  auto sos = sos_emb.to(torch::kFloat).expand_as(edge);
+  auto ku = k.unsqueeze(-1);
+  auto emb = torch::where(ku == int64_t(InputKind::Sos), sos,
+                          torch::where(ku == int64_t(InputKind::Sos2), sos2, edge));
+  emb = emb + positional_encoding(positions.to(dev)).unsqueeze(0);
+  return emb.to(sos_emb.scalar_type());
+}
+
+torch::Tensor TreeMeshGPTImpl::logits_z(const torch::Tensor& h) { return head_coord1->forward(h); }
+
+torch::Tensor TreeMeshGPTImpl::logits_y(const torch::Tensor& h, const torch::Tensor& z) {
+  return head_coord2->forward(torch::cat({h, coord1_emb->forward(z)}, -1));
+}
+
+torch::Tensor TreeMeshGPTImpl::logits_x(const torch::Tensor& h, const torch::Tensor& z, const torch::Tensor& y) {
+  return head_coord3->forward(torch::cat({h, coord1_emb->forward(z), coord2_emb->forward(y)}, -1));
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& m) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (auto& p : m.named_parameters(true)) out.emplace_back(p.key(), p.value());
+  for (auto& b : m.named_buffers(true)) out.emplace_back(b.key(), b.value());
+  return out;
+}
+
+void init_torch_threads() {
+  int n = 2;
+  if (const char* env = std::getenv("TREEMESH_THREADS")) n = std::max(1, std::atoi(env));
+  at::set_num_threads(n);
+}
+
+// ---- KV cache -----------------------------------------------------------------------
+
+void KVCache::allocate(int64_t layers, int64_t heads, int64_t head_dim, int64_t capacity_slots,
+                       torch::TensorOptions options) {
+  k.clear();
+  v.clear();
+  for (int64_t l = 0; l < layers; ++l) {
+    k.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));
+    v.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));
+  }
+  capacity = capacity_slots;
+  prefix_len = 0;
+  length = 0;
+}
+
+int64_t KVCache::bytes() const {
+  int64_t b = 0;
+  for (auto& t : k) b += t.numel() * int64_t(t.element_size());
+  for (auto& t : v) b += t.numel() * int64_t(t.element_size());
+  return b;
+}
+
+int64_t KVCache::bytes_read_at(int64_t slot) const {
+  if (k.empty()) return 0;
+  return 2 * int64_t(k.size()) * k[0].size(1) * (slot + 1) * k[0].size(3) * int64_t(k[0].element_size());
+}
+
+}  // namespace treemesh
