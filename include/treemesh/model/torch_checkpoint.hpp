@@ -12,11 +12,9 @@
 #include <string>
 #include <vector>
 
-namespace treemesh {
+#include "treemesh/model/dtype.hpp"  // DType, dtype_size, dtype_name
 
-enum class DType { Float32, Float16, BFloat16, Float64, Int64, Int32, Int16, Int8, UInt8, Bool };
-int dtype_size(DType t);
-const char* dtype_name(DType t);
+namespace treemesh {
 
 // One tensor of the state dict: a view into a storage (torch._utils._rebuild_tensor_v2).
 struct TensorRecord {
@@ -25,7 +23,7 @@ struct TensorRecord {
   std::vector<int64_t> shape;
   std::vector<int64_t> stride;     // in elements
   int64_t storage_offset = 0;      // in elements
-  std::string storage_key;         // archive entry "<prefix>/data/<key>"
+  std::string storage_key;         // archive entry "<prefix>/data/<key>" (read_storage's key)
   int64_t storage_numel = 0;       // elements in the whole storage (from the archive entry)
   int64_t numel() const;
   bool contiguous() const;
@@ -38,11 +36,20 @@ class TorchCheckpoint {
   // be the state dict. Throws Error.
   static TorchCheckpoint open(const std::string& path, const std::string& dict_key = "model");
 
-  const std::vector<TensorRecord>& tensors() const;
+  const std::vector<TensorRecord>& tensors() const;  // in state-dict order
+  const TensorRecord* find(const std::string& name) const;  // nullptr if absent [O(1)]
   const std::vector<std::string>& top_level_keys() const;  // keys of the top-level dict
+  // One line per top-level entry: "step: int 1234", "model: dict (291 entries)". [O(keys)]
+  std::vector<std::string> top_level_summary() const;
+  const std::string& path() const;
+  uint64_t storage_bytes() const;  // sum over the distinct storages of the state dict
   // Copies storage `key` (all storage_numel elements) into dst, which holds `bytes` bytes.
   void read_storage(const std::string& key, void* dst, size_t bytes) const;
-  // Copies tensor `t` (any strides) into dst as a contiguous array of t.numel() elements.
+  // CRC-32 of the archive entry is checked. [O(storage bytes)]
+  // Copies tensor `t` (any strides) into dst as a contiguous array of t.numel() elements;
+  // bytes must be t.numel() * dtype_size(t.dtype). A tensor covering its whole storage is
+  // read with read_storage (CRC checked); a contiguous part of a storage with one pread; a
+  // strided view through a temporary copy of the storage span it touches. [O(span)]
   void read_tensor(const TensorRecord& t, void* dst, size_t bytes) const;
 
   TorchCheckpoint(TorchCheckpoint&&) noexcept;
