@@ -48,7 +48,7 @@ GenerateResult generate_mesh(TreeMeshGPTImpl& model, const torch::Tensor& points
   const int Q = int(cfg.num_classes()), STOP = Q, EOS = Q + 1;
   const int top_k = opt.paper ? 5 : 10;
   const int64_t max_steps = opt.max_steps > 0 ? std::min(opt.max_steps, cfg.max_seq_len) : cfg.max_seq_len;
-  if (points.dim() != 2 || points.size(1) != 3) fail("generate: points must be [N, 3], got {}", points.sizes());
+  if (points.dim() != 2 || points.size(1) != 3) fail("generate: points must be [N, 3], got {} dims", points.dim());
   auto start = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
 

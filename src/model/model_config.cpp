@@ -100,7 +100,7 @@ ModelConfig config_from_json(const std::string& text, const std::string& where) 
 int64_t parameter_count(const ModelConfig& c) {
   const int64_t D = c.width, C = c.point_width, I = c.inner_width(), Q = c.num_classes();
   auto lin = [](int64_t in, int64_t out, bool bias) { return in * out + (bias ? out : 0); };
-  int64_t enc = lin(kPointEmbedFeatures + 3, C, true) + 3 * (kPointEmbedFeatures / 2) +
+  int64_t enc = lin(kPointEmbedFeatures + 3, C, true) +
                 c.latent_queries * C + 4 * C + lin(C, C, false) + lin(C, 2 * C, false) +
                 lin(C, C, true) + 2 * C + lin(C, 8 * C, true) + lin(4 * C, C, true) + 2 * C +
                 lin(C, c.latent_dim, true);

@@ -316,6 +316,12 @@ torch::Tensor TreeMeshGPTImpl::logits_x(const torch::Tensor& h, const torch::Ten
   return head_coord3->forward(torch::cat({h, coord1_emb->forward(z), coord2_emb->forward(y)}, -1));
 }
 
+void TreeMeshGPTImpl::to_dtype(torch::Dtype dtype) {
+  to(dtype);
+  auto& basis = pc_encoder->point_embed->basis;
+  basis.set_data(basis.to(torch::kFloat));
+}
+
 std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& m) {
   std::vector<std::pair<std::string, torch::Tensor>> out;
   for (auto& p : m.named_parameters(true)) out.emplace_back(p.key(), p.value());

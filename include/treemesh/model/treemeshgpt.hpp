@@ -208,6 +208,9 @@ class TreeMeshGPTImpl : public torch::nn::Module {
   torch::Tensor positional_encoding(const torch::Tensor& positions) const;
 
   torch::Tensor dtype_probe() const { return sos_emb; }  // dtype/device of the weights
+  // Converts the weights to `dtype` (kFloat or kBFloat16); the PointEmbed basis stays fp32
+  // (pi * 2^7 in bf16 would shift projections by a tenth of a radian).
+  void to_dtype(torch::Dtype dtype);
 
   torch::Tensor sos_emb, sos_emb_2;
   torch::nn::Linear fc_edges{nullptr}, fc_edges_2{nullptr};

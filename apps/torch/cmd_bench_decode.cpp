@@ -1,0 +1,170 @@
+// treemesh bench decode: decode tokens/s at batch 1 after a point-cloud prefix, with random
+// weights, at step 100 and at step 10,000, against this machine's measured memory
+// bandwidth (a step should cost about one read of the weights plus the KV cache).
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "command.hpp"
+#include "model_cli_util.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/model/treemeshgpt.hpp"
+
+namespace treemesh::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+struct BenchArgs {
+  std::string preset = "paper-7bit";
+  int64_t prefix = 2048, window = 16;
+  std::string at = "100,10000";
+  bool bf16 = false, json = false;
+  std::string device = "cpu";
+};
+
+// Best of a few copies and triads over 512 MiB arrays (bytes moved / s). [O(size)]
+std::pair<double, double> measure_bandwidth(torch::Device dev) {
+  const int64_t n = 128 * 1024 * 1024;  // floats: 512 MiB per array
+  auto o = torch::TensorOptions().dtype(torch::kFloat).device(dev);
+  auto a = torch::ones({n}, o), b = torch::ones({n}, o), c = torch::ones({n}, o);
+  double copy = 0, triad = 0;
+  for (int r = 0; r < 4; ++r) {
+    auto t = Clock::now();
+    b.copy_(a);
+    if (dev.is_cuda()) b.sum().item<float>();
+    copy = std::max(copy, 2.0 * 4 * n / seconds_since(t));
+    t = Clock::now();
+    torch::add_out(a, b, c, 2.0);  // a = b + 2c
+    if (dev.is_cuda()) a.sum().item<float>();
+    triad = std::max(triad, 3.0 * 4 * n / seconds_since(t));
+  }
+  return {copy, triad};
+}
+
+// Bytes of the weights one decode step reads: decoder, input embedding, three heads.
+int64_t step_weight_bytes(TreeMeshGPTImpl& m) {
+  int64_t b = 0;
+  auto add = [&](torch::nn::Module& mod) {
+    for (auto& p : mod.parameters()) b += p.numel() * int64_t(p.element_size());
+  };
+  add(*m.decoder);
+  add(*m.fc_edges);
+  add(*m.head_coord1);
+  add(*m.head_coord2);
+  add(*m.head_coord3);
+  add(*m.pc_encoder->point_embed);
+  return b;
+}
+
+int run_bench(const BenchArgs& a) {
+  init_torch_threads();
+  torch::NoGradGuard ng;
+  auto dev = parse_device(a.device);
+  std::vector<int64_t> starts;
+  {
+    std::stringstream ss(a.at);
+    std::string item;
+    while (std::getline(ss, item, ','))
+      if (!item.empty()) starts.push_back(std::stoll(item));
+  }
+  if (starts.empty()) fail("--at: no step given");
+  auto [copy_bw, triad_bw] = measure_bandwidth(dev);
+  const double machine_bw = std::max(copy_bw, triad_bw);
+
+  ModelConfig cfg = model_preset(a.preset);
+  torch::manual_seed(0);
+  TreeMeshGPT m(cfg);
+  m->eval();
+  m->to_dtype(a.bf16 ? torch::kBFloat16 : torch::kFloat);
+  m->to(dev);
+  auto dtype = m->dtype_probe().scalar_type();
+  const int64_t P = a.prefix, Q = cfg.num_classes();
+  const int64_t last = *std::max_element(starts.begin(), starts.end()) + a.window;
+  KVCache cache;
+  cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + last, torch::TensorOptions().dtype(dtype).device(dev));
+  auto t0 = Clock::now();
+  m->decoder->prefill(cache, torch::randn({1, P, cfg.width}).to(dtype).to(dev));
+  const double prefill_s = seconds_since(t0);
+  // Slots past the prefix hold random keys/values: a step's cost depends on its slot only
+  // (it reads K/V [0, slot]); running 10,000 real steps first would measure the same thing.
+  for (size_t l = 0; l < cache.k.size(); ++l) {
+    cache.k[l].narrow(2, P, last).normal_();
+    cache.v[l].narrow(2, P, last).normal_();
+  }
+  const int64_t weight_bytes = step_weight_bytes(*m);
+  auto i64 = torch::TensorOptions().dtype(torch::kLong);
+  nlohmann::ordered_json out;
+  out["preset"] = a.preset;
+  out["dtype"] = a.bf16 ? "bf16" : "fp32";
+  out["device"] = a.device;
+  out["threads"] = at::get_num_threads();
+  out["prefix"] = P;
+  out["parameters"] = parameter_count(cfg);
+  out["step_weight_bytes"] = weight_bytes;
+  out["prefill_seconds"] = prefill_s;
+  out["bandwidth_copy_GBps"] = copy_bw / 1e9;
+  out["bandwidth_triad_GBps"] = triad_bw / 1e9;
+  out["windows"] = nlohmann::json::array();
+  for (int64_t s0 : starts) {
+    // one full token step: input embedding, decoder step, z, y and x heads
+    auto run_step = [&](int64_t s) {
+      auto kind = torch::full({1, 1}, int64_t(InputKind::Edge), i64);
+      auto u = torch::randint(0, Q, {1, 1, 3}, i64), v = torch::randint(0, Q, {1, 1, 3}, i64);
+      auto emb = m->embed_inputs(kind, u, v, torch::full({1}, s, i64));
+      auto h = m->decoder->step(cache, emb, P + s);
+      auto z = m->logits_z(h).argmax(-1).clamp_max(Q - 1);
+      auto y = m->logits_y(h, z).argmax(-1);
+      return m->logits_x(h, z, y).argmax(-1).item<int64_t>();  // forces completion
+    };
+    cache.length = P + s0;
+    run_step(s0);  // warm-up at this length
+    cache.length = P + s0;
+    auto t = Clock::now();
+    for (int64_t s = s0; s < s0 + a.window; ++s) run_step(s);
+    const double sec = seconds_since(t) / double(a.window);
+    const int64_t kv = cache.bytes_read_at(P + s0 + a.window / 2);
+    nlohmann::ordered_json w;
+    w["step"] = s0;
+    w["tokens_per_second"] = 1.0 / sec;
+    w["ms_per_token"] = sec * 1e3;
+    w["kv_bytes_read"] = kv;
+    w["achieved_GBps"] = double(weight_bytes + kv) / sec / 1e9;
+    w["bandwidth_fraction"] = double(weight_bytes + kv) / sec / machine_bw;
+    w["weights_only_fraction"] = double(weight_bytes) / sec / machine_bw;
+    out["windows"].push_back(w);
+  }
+  if (a.json) {
+    std::printf("%s\n", out.dump(2).c_str());
+  } else {
+    std::printf("bench decode: %s %s on %s, %d threads, prefix %lld (prefill %.1f s)\n", a.preset.c_str(),
+                a.bf16 ? "bf16" : "fp32", a.device.c_str(), at::get_num_threads(), (long long)P, prefill_s);
+    std::printf("memory bandwidth: copy %.1f GB/s, triad %.1f GB/s; weights read per step %.1f MB\n", copy_bw / 1e9,
+                triad_bw / 1e9, double(weight_bytes) / 1e6);
+    for (auto& w : out["windows"])
+      std::printf("step %6lld: %8.2f tokens/s  %8.2f ms/token  KV %.1f MB  %.2f GB/s = %.1f%% of bandwidth\n",
+                  (long long)w["step"].get<int64_t>(), w["tokens_per_second"].get<double>(),
+                  w["ms_per_token"].get<double>(), double(w["kv_bytes_read"].get<int64_t>()) / 1e6,
+                  w["achieved_GBps"].get<double>(), 100 * w["bandwidth_fraction"].get<double>());
+  }
+  return 0;
+}
+
+const bool registered = add_command("bench decode", "decode tokens/s after a 2048-token prefix (random weights)",
+                                    [](CLI::App& sub) {
+  auto a = std::make_shared<BenchArgs>();
+  sub.add_option("--preset", a->preset, "model preset (paper-7bit, paper-9bit, small, tiny)")->capture_default_str();
+  sub.add_option("--prefix", a->prefix, "prefix length (point latents)")->capture_default_str();
+  sub.add_option("--steps,--window", a->window, "steps timed per measurement window")->capture_default_str();
+  sub.add_option("--at", a->at, "comma-separated step indices where windows start")->capture_default_str();
+  sub.add_flag("--bf16", a->bf16, "bf16 weights and KV cache");
+  sub.add_flag("--json", a->json, "print JSON");
+  sub.add_option("--device", a->device, "cpu or cuda[:N]")->capture_default_str();
+  return [a] { return run_bench(*a); };
+});
+
+}  // namespace
+}  // namespace treemesh::cli

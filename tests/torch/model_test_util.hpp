@@ -1,0 +1,32 @@
+#pragma once
+// Shared helpers of the model tests: the Python-made fixture and small random inputs.
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "treemesh/model/training_forward.hpp"
+
+namespace treemesh::test {
+
+inline std::string model_fixture(const std::string& name) { return std::string(TREEMESH_TEST_DATA) + "/model/" + name; }
+
+inline nlohmann::json read_json(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return nlohmann::json::parse(ss.str());
+}
+
+// The fixture's example: points, vertices, training sequence.
+inline TrainingExample fixture_example(const nlohmann::json& j) {
+  TrainingExample ex;
+  for (auto& p : j["points"]) ex.points.push_back({p[0].get<float>(), p[1].get<float>(), p[2].get<float>()});
+  for (auto& v : j["vertices_q"]) ex.vertices.push_back({v[0].get<int32_t>(), v[1].get<int32_t>(), v[2].get<int32_t>()});
+  for (auto& in : j["inputs"]) ex.sequence.inputs.push_back({in[0].get<int32_t>(), in[1].get<int32_t>()});
+  for (auto& t : j["targets"]) ex.sequence.targets.push_back(t.get<int32_t>());
+  return ex;
+}
+
+}  // namespace treemesh::test
