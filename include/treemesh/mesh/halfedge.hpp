@@ -35,7 +35,7 @@ struct Topology {
   int64_t boundary_loops = 0;
   int64_t boundary_edges = 0;
   bool closed = false;          // no boundary edges
-  std::vector<ManifoldIssue> issues;  // up to 10, empty when tokenizable
+  std::vector<ManifoldIssue> issues;  // the first issue found; empty when tokenizable
   bool tokenizable() const { return issues.empty(); }
 };
 Topology analyze_topology(const QuantMesh& m);

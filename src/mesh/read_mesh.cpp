@@ -1,0 +1,130 @@
+// Mesh reading through assimp: every mesh of the scene, node transforms applied, polygons
+// triangulated, vertices that share an exact position welded (assimp splits them by normal
+// and UV; the tokenizer only cares about positions).
+#include <sys/stat.h>
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <unordered_map>
+
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/io.hpp"
+
+namespace treemesh {
+namespace {
+
+struct Vec3Hash {
+  size_t operator()(const Vec3& v) const {
+    size_t h = 1469598103934665603ull;
+    for (double c : v) {
+      uint64_t bits;
+      double z = c == 0.0 ? 0.0 : c;  // -0 and +0 are one position
+      std::memcpy(&bits, &z, 8);
+      h = (h ^ bits) * 1099511628211ull;
+    }
+    return h;
+  }
+};
+
+void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
+                 Mesh& out, std::unordered_map<Vec3, int32_t, Vec3Hash>& index,
+                 const std::string& path, int depth) {
+  if (depth > 256) fail("{}: scene graph deeper than 256 nodes", path);
+  const aiMatrix4x4 xf = parent * node->mTransformation;
+  for (unsigned mi = 0; mi < node->mNumMeshes; ++mi) {
+    const aiMesh* mesh = scene->mMeshes[node->mMeshes[mi]];
+    std::vector<int32_t> remap(mesh->mNumVertices);
+    for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
+      aiVector3D p = xf * mesh->mVertices[i];
+      Vec3 v{p.x, p.y, p.z};
+      if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+        fail("{}: mesh '{}' vertex {} has a non-finite coordinate", path, mesh->mName.C_Str(), i);
+      auto [it, inserted] = index.emplace(v, static_cast<int32_t>(out.V.size()));
+      if (inserted) out.V.push_back(v);
+      remap[i] = it->second;
+    }
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines carry no surface
+      Face t;
+      for (int k = 0; k < 3; ++k) {
+        unsigned idx = face.mIndices[k];
+        if (idx >= mesh->mNumVertices)
+          fail("{}: face {} of mesh '{}' has corner {} outside [0, {})", path, f,
+               mesh->mName.C_Str(), idx, mesh->mNumVertices);
+        t[k] = remap[idx];
+      }
+      out.F.push_back(t);
+    }
+  }
+  for (unsigned c = 0; c < node->mNumChildren; ++c)
+    append_node(scene, node->mChildren[c], xf, out, index, path, depth + 1);
+}
+
+// Element counts declared in an OFF or PLY header must fit in the file: assimp trusts them
+// and allocates first, which turns a 300-byte hostile file into minutes of work.
+void check_declared_counts(const std::string& path, uint64_t file_size) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line)) return;
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+  if (line == "OFF" || line == "COFF" || line == "NOFF") {
+    uint64_t nv = 0, nf = 0;
+    std::string tok;
+    while (in >> tok) {  // skip comments, take the first two numbers
+      if (tok[0] == '#') { std::getline(in, tok); continue; }
+      nv = std::strtoull(tok.c_str(), nullptr, 10);
+      in >> nf;
+      break;
+    }
+    // "x y z\n" and "3 a b c\n" take at least 6 and 8 bytes.
+    if (nv > (1ull << 40) || nf > (1ull << 40) || nv * 6 + nf * 8 > file_size + 64)
+      fail("{}: OFF header declares {} vertices and {} faces, more than the {}-byte file can hold",
+           path, nv, nf, file_size);
+  } else if (line == "ply") {
+    uint64_t need = 0;
+    while (std::getline(in, line) && line.rfind("end_header", 0) != 0) {
+      if (line.rfind("element ", 0) != 0) continue;
+      auto sp = line.find_last_of(' ');
+      uint64_t n = std::strtoull(line.c_str() + sp + 1, nullptr, 10);
+      need += n;  // at least one byte per element
+      if (n > (1ull << 40) || need > file_size)
+        fail("{}: PLY header declares {} elements, more than the {}-byte file can hold", path, n, file_size);
+    }
+  }
+}
+
+}  // namespace
+
+
+Mesh read_mesh(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) fail("{}: is a directory, not a mesh file", path);
+  if (st.st_size == 0) fail("{}: empty file", path);
+  check_declared_counts(path, static_cast<uint64_t>(st.st_size));
+
+  Assimp::Importer importer;
+  // Triangulate polygons; leave the node graph so transforms are applied here, exactly.
+  const aiScene* scene = importer.ReadFile(
+      path, aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  if (!scene || !scene->mRootNode) {
+    std::string why = importer.GetErrorString();
+    while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
+    for (char& c : why)
+      if (c == '\n') c = ' ';
+    fail("{}: cannot read: {}", path, why.empty() ? "unknown format" : why);
+  }
+  Mesh out;
+  std::unordered_map<Vec3, int32_t, Vec3Hash> index;
+  append_node(scene, scene->mRootNode, aiMatrix4x4(), out, index, path, 0);
+  if (out.F.empty()) fail("{}: no triangles", path);
+  return out;
+}
+
+}  // namespace treemesh

@@ -1,0 +1,215 @@
+// Sequence files: JSON for people, ".tmsq" binary for size. Layout in docs/sequence-format.md.
+#include "treemesh/token/sequence_file.hpp"
+
+#include <zlib.h>
+
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/io.hpp"
+
+namespace treemesh {
+namespace {
+
+using nlohmann::json;
+constexpr char kMagic[4] = {'T', 'M', 'S', 'Q'};
+
+bool ends_with(const std::string& s, const std::string& e) {
+  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+}
+
+template <typename T>
+void put(std::string& s, T v) {
+  char b[sizeof(T)];
+  std::memcpy(b, &v, sizeof(T));
+  s.append(b, sizeof(T));
+}
+
+// Bounds-checked little-endian reader over untrusted bytes.
+struct Reader {
+  const std::string& b;
+  const std::string& where;
+  size_t pos = 0;
+  template <typename T>
+  T get(const char* what) {
+    if (b.size() - pos < sizeof(T)) fail("{}: truncated at byte {} while reading {}", where, pos, what);
+    T v;
+    std::memcpy(&v, b.data() + pos, sizeof(T));
+    pos += sizeof(T);
+    return v;
+  }
+  void need(uint64_t count, uint64_t each, const char* what) {
+    if (each && count > (b.size() - pos) / each)
+      fail("{}: truncated at byte {}: {} {} do not fit in the file", where, pos, count, what);
+  }
+};
+
+int32_t as_index(const json& v, const std::string& where, const char* what) {
+  if (!v.is_number_integer()) fail("{}: {} is not an integer", where, what);
+  int64_t x = v.get<int64_t>();
+  if (x < INT32_MIN || x > INT32_MAX) fail("{}: {} {} is out of range", where, what, x);
+  return static_cast<int32_t>(x);
+}
+
+SequenceFile from_json(const std::string& bytes, const std::string& where) {
+  json j = json::parse(bytes, nullptr, false);
+  if (j.is_discarded()) fail("{}: not valid JSON", where);
+  if (!j.is_object()) fail("{}: top level is not a JSON object", where);
+  if (j.contains("format") && j["format"] != "treemesh-sequence")
+    fail("{}: format is {}, expected \"treemesh-sequence\"", where, j["format"].dump());
+  if (j.contains("version") && (!j["version"].is_number_integer() || j["version"].get<int>() > kSequenceFormatVersion))
+    fail("{}: sequence format version {} is newer than this treemesh ({})", where, j["version"].dump(), kSequenceFormatVersion);
+  for (const char* k : {"quant_bits", "vertices_q", "faces", "components"})
+    if (!j.contains(k)) fail("{}: missing field \"{}\"", where, k);
+  SequenceFile s;
+  s.mesh.bits = as_index(j["quant_bits"], where, "quant_bits");
+  if (s.mesh.bits < 5 || s.mesh.bits > 10) fail("{}: quant_bits {} is outside 5..10", where, s.mesh.bits);
+  auto triples = [&](const json& a, const char* name, auto& out) {
+    if (!a.is_array()) fail("{}: \"{}\" is not an array", where, name);
+    out.resize(a.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (!a[i].is_array() || a[i].size() != 3) fail("{}: {}[{}] is not a triple", where, name, i);
+      for (int k = 0; k < 3; ++k) out[i][k] = as_index(a[i][k], where, name);
+    }
+  };
+  triples(j["vertices_q"], "vertices_q", s.mesh.V);
+  triples(j["faces"], "faces", s.mesh.F);
+  try {
+    validate(s.mesh);
+  } catch (const Error& e) {
+    fail("{}: {}", where, e.what());
+  }
+  const json& comps = j["components"];
+  if (!comps.is_array()) fail("{}: \"components\" is not an array", where);
+  for (size_t c = 0; c < comps.size(); ++c) {
+    const json& cj = comps[c];
+    if (!cj.is_object() || !cj.contains("inputs") || !cj.contains("targets") ||
+        !cj["inputs"].is_array() || !cj["targets"].is_array())
+      fail("{}: components[{}] needs arrays \"inputs\" and \"targets\"", where, c);
+    if (cj["inputs"].size() != cj["targets"].size())
+      fail("{}: components[{}] has {} inputs but {} targets", where, c, cj["inputs"].size(), cj["targets"].size());
+    ComponentTraversal ct;
+    for (auto& e : cj["inputs"]) {
+      if (!e.is_array() || e.size() != 2) fail("{}: components[{}].inputs holds a non-pair", where, c);
+      ct.inputs.push_back({as_index(e[0], where, "input"), as_index(e[1], where, "input")});
+    }
+    for (auto& t : cj["targets"]) ct.targets.push_back(as_index(t, where, "target"));
+    s.traversal.components.push_back(std::move(ct));
+  }
+  return s;
+}
+
+SequenceFile from_binary(const std::string& b, const std::string& where) {
+  Reader r{b, where};
+  if (b.size() < 8) fail("{}: truncated: {} bytes is shorter than the header", where, b.size());
+  r.pos = 4;
+  uint32_t version = r.get<uint32_t>("version");
+  if (version == 0 || version > kSequenceFormatVersion)
+    fail("{}: binary sequence version {} is not supported (this treemesh reads 1..{})", where, version, kSequenceFormatVersion);
+  if (b.size() < 12) fail("{}: truncated header", where);
+  uint32_t stored_crc;
+  std::memcpy(&stored_crc, b.data() + b.size() - 4, 4);
+  uint32_t crc = static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(b.size() - 4)));
+  if (crc != stored_crc) fail("{}: checksum mismatch (file is corrupt or truncated)", where);
+  SequenceFile s;
+  s.mesh.bits = static_cast<int>(r.get<uint32_t>("bit depth"));
+  if (s.mesh.bits < 5 || s.mesh.bits > 10) fail("{}: bit depth {} is outside 5..10", where, s.mesh.bits);
+  uint32_t nv = r.get<uint32_t>("vertex count"), nf = r.get<uint32_t>("face count"),
+           nc = r.get<uint32_t>("component count");
+  r.need(nv, 6, "vertices");
+  s.mesh.V.resize(nv);
+  for (auto& v : s.mesh.V)
+    for (int k = 0; k < 3; ++k) v[k] = r.get<uint16_t>("vertex");
+  r.need(nf, 12, "faces");
+  s.mesh.F.resize(nf);
+  for (auto& f : s.mesh.F)
+    for (int k = 0; k < 3; ++k) f[k] = r.get<int32_t>("face");
+  r.need(nc, 12, "components");
+  for (uint32_t c = 0; c < nc; ++c) {
+    ComponentTraversal ct;
+    int32_t a = r.get<int32_t>("component start"), bb = r.get<int32_t>("component start");
+    uint32_t n = r.get<uint32_t>("component length");
+    r.need(n, 4, "targets");
+    ct.targets.resize(n);
+    for (auto& t : ct.targets) t = r.get<int32_t>("target");
+    // Inputs are not stored: the stack rules rebuild them from (a, b) and the targets.
+    TreeDecoder dec;
+    dec.push(a);
+    dec.push(bb);
+    for (uint32_t i = 0; i < n; ++i) {
+      if (dec.done()) fail("{}: component {} is inconsistent at step {}: {}", where, c, i, dec.error());
+      ct.inputs.push_back(dec.next_input());
+      dec.push(ct.targets[i]);
+      if (dec.phase() == TreeDecoder::Phase::ExpectA && i + 1 < n)
+        fail("{}: component {} ends at step {} but has {} targets", where, c, i, n);
+    }
+    s.traversal.components.push_back(std::move(ct));
+  }
+  if (r.pos != b.size() - 4) fail("{}: {} unexpected bytes before the checksum", where, b.size() - 4 - r.pos);
+  try {
+    validate(s.mesh);
+  } catch (const Error& e) {
+    fail("{}: {}", where, e.what());
+  }
+  return s;
+}
+
+}  // namespace
+
+std::string sequence_to_json(const SequenceFile& s) {
+  json j;
+  j["format"] = "treemesh-sequence";
+  j["version"] = kSequenceFormatVersion;
+  j["quant_bits"] = s.mesh.bits;
+  j["dequantize"] = fmt::format("v = q/{} - 0.5", (1 << s.mesh.bits) - 1);
+  j["vertices_q"] = s.mesh.V;
+  j["faces"] = s.mesh.F;
+  json comps = json::array();
+  for (auto& c : s.traversal.components) comps.push_back({{"inputs", c.inputs}, {"targets", c.targets}});
+  j["components"] = comps;
+  j["n_faces"] = s.mesh.F.size();
+  j["n_seq"] = s.traversal.size();
+  return j.dump() + "\n";
+}
+
+std::string sequence_to_binary(const SequenceFile& s) {
+  validate(s.mesh);
+  std::string b(kMagic, 4);
+  put<uint32_t>(b, kSequenceFormatVersion);
+  put<uint32_t>(b, static_cast<uint32_t>(s.mesh.bits));
+  put<uint32_t>(b, static_cast<uint32_t>(s.mesh.V.size()));
+  put<uint32_t>(b, static_cast<uint32_t>(s.mesh.F.size()));
+  put<uint32_t>(b, static_cast<uint32_t>(s.traversal.components.size()));
+  for (auto& v : s.mesh.V)
+    for (int32_t c : v) put<uint16_t>(b, static_cast<uint16_t>(c));
+  for (auto& f : s.mesh.F)
+    for (int32_t c : f) put<int32_t>(b, c);
+  for (auto& c : s.traversal.components) {
+    if (c.inputs.empty()) fail("empty component cannot be written");
+    put<int32_t>(b, c.inputs[0][0]);
+    put<int32_t>(b, c.inputs[0][1]);
+    put<uint32_t>(b, static_cast<uint32_t>(c.targets.size()));
+    for (int32_t t : c.targets) put<int32_t>(b, t);
+  }
+  put<uint32_t>(b, static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(b.size()))));
+  return b;
+}
+
+SequenceFile parse_sequence(const std::string& bytes, const std::string& where) {
+  if (bytes.empty()) fail("{}: empty file", where);
+  if (bytes.size() >= 4 && std::memcmp(bytes.data(), kMagic, 4) == 0) return from_binary(bytes, where);
+  size_t i = bytes.find_first_not_of(" \t\r\n");
+  if (i != std::string::npos && bytes[i] == '{') return from_json(bytes, where);
+  fail("{}: not a treemesh sequence file (neither JSON nor TMSQ binary)", where);
+}
+
+SequenceFile read_sequence_file(const std::string& path) { return parse_sequence(read_file(path), path); }
+
+void write_sequence_file(const SequenceFile& s, const std::string& path) {
+  if (ends_with(path, ".json")) write_file_atomic(path, sequence_to_json(s));
+  else if (ends_with(path, ".tmsq")) write_file_atomic(path, sequence_to_binary(s));
+  else fail("{}: unknown sequence extension (use .json or .tmsq)", path);
+}
+
+}  // namespace treemesh
