@@ -31,13 +31,16 @@ std::optional<ManifoldIssue> build_halfedges(const QuantMesh& m, HalfEdgeMesh& h
   std::vector<int32_t> fill(start.begin(), start.end() - 1);
   for (int32_t h = 0; h < nh; ++h) out[fill[he.tail[h]]++] = h;
 
+  // All twins are found even when an issue exists, so that topology counts stay meaningful;
+  // the first issue is returned.
+  std::optional<ManifoldIssue> issue;
   for (int32_t h = 0; h < nh; ++h) {
     const int32_t u = he.tail[h], v = he.head[h];
-    for (int32_t i = start[u]; i < start[u + 1]; ++i) {
+    for (int32_t i = start[u]; i < start[u + 1] && !issue; ++i) {
       int32_t g = out[i];
       if (g != h && he.head[g] == v) {
         int32_t f1 = std::min(h, g) / 3, f2 = std::max(h, g) / 3;
-        return ManifoldIssue{
+        issue = ManifoldIssue{
             ManifoldIssue::DuplicateDirectedEdge,
             fmt::format("directed edge ({}, {}) is used by faces {} and {}: non-manifold edge "
                         "or inconsistent winding",
@@ -54,11 +57,11 @@ std::optional<ManifoldIssue> build_halfedges(const QuantMesh& m, HalfEdgeMesh& h
   for (int32_t v = 0; v < nv; ++v) {
     int n = 0;
     for (int32_t i = start[v]; i < start[v + 1]; ++i) n += he.twin[out[i]] < 0;
-    if (n > 1)
-      return ManifoldIssue{ManifoldIssue::NonManifoldVertex,
-                           fmt::format("vertex {} has {} boundary fans: non-manifold vertex", v, n)};
+    if (n > 1 && !issue)
+      issue = ManifoldIssue{ManifoldIssue::NonManifoldVertex,
+                            fmt::format("vertex {} has {} boundary fans: non-manifold vertex", v, n)};
   }
-  return std::nullopt;
+  return issue;
 }
 
 Topology analyze_topology(const QuantMesh& m) {

@@ -5,10 +5,9 @@
 #include <cfenv>
 #include <cmath>
 #include <numeric>
-#include <unordered_map>
-#include <unordered_set>
 
 #include "treemesh/error.hpp"
+#include "treemesh/util/flat_hash.hpp"
 
 namespace treemesh {
 namespace {
@@ -83,33 +82,28 @@ QuantMesh clean_and_sort(const QuantMesh& in, CleanReport* report) {
   rep.input_faces = static_cast<int64_t>(in.F.size());
 
   // 1. Weld vertices on the same grid cell (first occurrence wins the index).
-  std::unordered_map<uint64_t, int32_t> cell;
-  cell.reserve(in.V.size() * 2);
+  if (in.V.size() >= (1u << 21)) fail("meshes with more than {} vertices are not supported", (1u << 21) - 1);
+  FlatHashMap64 cell(in.V.size());
   std::vector<int32_t> weld(in.V.size());
   std::vector<IVec3> welded;
   welded.reserve(in.V.size());
   for (size_t i = 0; i < in.V.size(); ++i) {
-    auto [it, inserted] = cell.emplace(pack3(in.V[i][0], in.V[i][1], in.V[i][2]),
-                                       static_cast<int32_t>(welded.size()));
+    auto [id, inserted] = cell.emplace(pack3(in.V[i][0], in.V[i][1], in.V[i][2]), static_cast<int32_t>(welded.size()));
     if (inserted) welded.push_back(in.V[i]);
-    weld[i] = it->second;
+    weld[i] = id;
   }
 
   // 2. Drop degenerate faces, then exact duplicates (same cyclic order; first one kept).
   std::vector<Face> faces;
   faces.reserve(in.F.size());
-  std::unordered_set<uint64_t> seen;
-  seen.reserve(in.F.size() * 2);
+  FlatHashMap64 seen(in.F.size());
   for (const Face& f0 : in.F) {
     Face f{weld[f0[0]], weld[f0[1]], weld[f0[2]]};
     if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) {
       ++rep.degenerate_faces;
       continue;
     }
-    int r = 0;  // rotation that puts the smallest index first: one key per cyclic order
-    if (f[1] < f[r]) r = 1;
-    if (f[2] < f[r]) r = 2;
-    if (!seen.insert(pack3(f[r], f[(r + 1) % 3], f[(r + 2) % 3])).second) {
+    if (!seen.insert(cyclic_face_key(f[0], f[1], f[2]))) {
       ++rep.duplicate_faces;
       continue;
     }

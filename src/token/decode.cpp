@@ -2,9 +2,9 @@
 // targets before it. Safe on any input: every failure becomes a problem string.
 #include <fmt/format.h>
 
-#include <unordered_set>
 
 #include "treemesh/token/tree_sequence.hpp"
+#include "treemesh/util/flat_hash.hpp"
 
 namespace treemesh {
 
@@ -89,21 +89,14 @@ namespace {
 // Shared checks on the faces a decoder produced: indices in range, no degenerate or
 // duplicate faces. Bad faces are dropped and reported.
 void finish(const TreeDecoder& dec, int32_t num_vertices, DecodeResult& r) {
-  std::unordered_set<uint64_t> seen;
-  auto key = [](Face f) {
-    int k = 0;
-    if (f[1] < f[k]) k = 1;
-    if (f[2] < f[k]) k = 2;
-    return (uint64_t(uint32_t(f[k])) << 42) ^ (uint64_t(uint32_t(f[(k + 1) % 3])) << 21) ^
-           uint64_t(uint32_t(f[(k + 2) % 3]));
-  };
+  FlatHashMap64 seen(dec.faces().size());
   int64_t bad_index = 0, degenerate = 0, duplicate = 0;
   for (const Face& f : dec.faces()) {
     bool in_range = true;
-    for (int32_t c : f) in_range &= c >= 0 && c < num_vertices;
+    for (int32_t c : f) in_range &= c >= 0 && c < num_vertices && c < (1 << 21);
     if (!in_range) { ++bad_index; continue; }
     if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) { ++degenerate; continue; }
-    if (!seen.insert(key(f)).second) { ++duplicate; continue; }
+    if (!seen.insert(cyclic_face_key(f[0], f[1], f[2]))) { ++duplicate; continue; }
     r.faces.push_back(f);
   }
   if (bad_index) r.problems.push_back(fmt::format("{} faces use a vertex index outside [0, {})", bad_index, num_vertices));

@@ -61,20 +61,20 @@ TEST(RoundTrip, SharedObjaverseMeshes) {
 TEST(RoundTrip, GeneratedMeshesAt7And9Bits) {
   struct Case { const char* name; Mesh m; };
   std::vector<Case> cases = {
-      {"grid 12x9", test::grid_mesh(12, 9)},
-      {"sphere 10x16", test::uv_sphere(10, 16)},
-      {"torus 24x12", test::torus(24, 12)},
-      {"open strip 40", test::open_strip(40)},
+      {"grid 12x9", grid_mesh(12, 9)},
+      {"sphere 10x16", uv_sphere(10, 16)},
+      {"torus 24x12", torus(24, 12)},
+      {"open strip 40", open_strip(40)},
   };
-  Mesh many = test::uv_sphere(6, 8);
-  for (int i = 1; i < 6; ++i) many = test::concat(many, i % 2 ? test::torus(12, 8) : test::grid_mesh(4, 3), 2.5 * i);
+  Mesh many = uv_sphere(6, 8);
+  for (int i = 1; i < 6; ++i) many = concat(many, i % 2 ? torus(12, 8) : grid_mesh(4, 3), 2.5 * i);
   cases.push_back({"many components", many});
   for (auto& c : cases)
     for (int bits : {7, 9}) EXPECT_TRUE(check_round_trip(c.m, bits, std::string(c.name) + " @" + std::to_string(bits)));
 }
 
 TEST(RoundTrip, EveryBitDepth) {
-  for (int bits = 5; bits <= 10; ++bits) check_round_trip(test::torus(16, 8), bits, "torus @" + std::to_string(bits));
+  for (int bits = 5; bits <= 10; ++bits) check_round_trip(torus(16, 8), bits, "torus @" + std::to_string(bits));
 }
 
 TEST(RoundTrip, AssimpTestModels) {

@@ -1,0 +1,53 @@
+// treemesh bench tokenize MESH... : encode and decode speed in faces per second.
+#include <fmt/format.h>
+
+#include <nlohmann/json.hpp>
+
+#include "command.hpp"
+#include "treemesh/mesh/io.hpp"
+#include "treemesh/token/tokenizer_bench.hpp"
+
+namespace {
+
+using namespace treemesh;
+
+const bool registered = cli::add_command(
+    "bench tokenize", "Tokenizer encode/decode speed on meshes (file reading excluded)", [](CLI::App& sub) {
+      auto files = std::make_shared<std::vector<std::string>>();
+      auto bits = std::make_shared<int>(7);
+      auto repeats = std::make_shared<int>(9);
+      auto as_json = std::make_shared<bool>(false);
+      sub.add_option("MESH", *files, "mesh files")->required();
+      sub.add_option("--bits", *bits, "quantization bits (5..10)")->check(CLI::Range(5, 10));
+      sub.add_option("--repeats", *repeats, "runs per measurement; the median is reported")->check(CLI::Range(1, 1000));
+      sub.add_flag("--json", *as_json, "one JSON object with encode_faces_per_s and decode_faces_per_s");
+      return [=] {
+        nlohmann::json per = nlohmann::json::array();
+        double faces = 0, prep = 0, enc = 0, dec = 0;
+        for (auto& f : *files) {
+          TokenizerTiming t = time_tokenizer(f, read_mesh(f), *bits, *repeats);
+          faces += static_cast<double>(t.faces);
+          prep += t.prepare_s;
+          enc += t.encode_s;
+          dec += t.decode_s;
+          per.push_back({{"file", f}, {"faces", t.faces}, {"prepare_ms", t.prepare_s * 1e3},
+                         {"encode_ms", t.encode_s * 1e3}, {"decode_ms", t.decode_s * 1e3},
+                         {"encode_faces_per_s", t.faces / t.encode_s}, {"decode_faces_per_s", t.faces / t.decode_s}});
+          if (!*as_json)
+            fmt::print("{}: {} faces  prepare {:.3f} ms  encode {:.3f} ms ({:.3g} faces/s)  decode {:.3f} ms ({:.3g} faces/s)\n",
+                       f, t.faces, t.prepare_s * 1e3, t.encode_s * 1e3, t.faces / t.encode_s, t.decode_s * 1e3,
+                       t.faces / t.decode_s);
+        }
+        if (*as_json) {
+          nlohmann::json j{{"bits", *bits}, {"repeats", *repeats}, {"faces", faces},
+                           {"prepare_faces_per_s", faces / prep}, {"encode_faces_per_s", faces / enc},
+                           {"decode_faces_per_s", faces / dec}, {"meshes", per}};
+          fmt::print("{}\n", j.dump(2));
+        } else if (files->size() > 1) {
+          fmt::print("total: {} faces  encode {:.3g} faces/s  decode {:.3g} faces/s\n", faces, faces / enc, faces / dec);
+        }
+        return 0;
+      };
+    });
+
+}  // namespace
