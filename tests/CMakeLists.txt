@@ -2,7 +2,7 @@ include(GoogleTest)
 # Core tests: every tests/core/*_test.cpp, one binary, each TEST its own ctest entry.
 file(GLOB CORE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
 add_executable(treemesh_core_tests ${CORE_TESTS})
-target_link_libraries(treemesh_core_tests PRIVATE treemesh_core GTest::gtest_main)
+target_link_libraries(treemesh_core_tests PRIVATE treemesh_core GTest::gtest_main ZLIB::ZLIB)
 target_include_directories(treemesh_core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(treemesh_core_tests PRIVATE
   TREEMESH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"

@@ -117,26 +117,40 @@ SequenceFile from_binary(const std::string& b, const std::string& where) {
   if (s.mesh.bits < 5 || s.mesh.bits > 10) fail("{}: bit depth {} is outside 5..10", where, s.mesh.bits);
   uint32_t nv = r.get<uint32_t>("vertex count"), nf = r.get<uint32_t>("face count"),
            nc = r.get<uint32_t>("component count");
+  const uint32_t width = r.get<uint32_t>("index width");
+  if (width != 2 && width != 4) fail("{}: index width {} is neither 2 nor 4", where, width);
+  auto index = [&](const char* what) -> int64_t {
+    return width == 2 ? static_cast<int64_t>(r.get<uint16_t>(what)) : static_cast<int64_t>(r.get<uint32_t>(what));
+  };
   r.need(nv, 6, "vertices");
   s.mesh.V.resize(nv);
   for (auto& v : s.mesh.V)
     for (int k = 0; k < 3; ++k) v[k] = r.get<uint16_t>("vertex");
-  r.need(nf, 12, "faces");
+  r.need(nf, 3 * width, "faces");
   s.mesh.F.resize(nf);
   for (auto& f : s.mesh.F)
-    for (int k = 0; k < 3; ++k) f[k] = r.get<int32_t>("face");
-  r.need(nc, 12, "components");
+    for (int k = 0; k < 3; ++k) {
+      int64_t c = index("face");
+      if (c >= nv) fail("{}: face corner {} is outside [0, {})", where, c, nv);
+      f[k] = static_cast<int32_t>(c);
+    }
+  r.need(nc, 2 * width + 4, "components");
   for (uint32_t c = 0; c < nc; ++c) {
     ComponentTraversal ct;
-    int32_t a = r.get<int32_t>("component start"), bb = r.get<int32_t>("component start");
+    const int64_t a = index("component start"), bb = index("component start");
+    if (a >= nv || bb >= nv) fail("{}: component {} starts at a vertex outside [0, {})", where, c, nv);
     uint32_t n = r.get<uint32_t>("component length");
-    r.need(n, 4, "targets");
+    r.need(n, width, "targets");
     ct.targets.resize(n);
-    for (auto& t : ct.targets) t = r.get<int32_t>("target");
+    for (auto& t : ct.targets) {
+      int64_t v = index("target") - 2;
+      if (v >= nv) fail("{}: component {} has target {} outside [0, {})", where, c, v, nv);
+      t = static_cast<int32_t>(v);
+    }
     // Inputs are not stored: the stack rules rebuild them from (a, b) and the targets.
     TreeDecoder dec;
-    dec.push(a);
-    dec.push(bb);
+    dec.push(static_cast<int32_t>(a));
+    dec.push(static_cast<int32_t>(bb));
     for (uint32_t i = 0; i < n; ++i) {
       if (dec.done()) fail("{}: component {} is inconsistent at step {}: {}", where, c, i, dec.error());
       ct.inputs.push_back(dec.next_input());
@@ -181,16 +195,27 @@ std::string sequence_to_binary(const SequenceFile& s) {
   put<uint32_t>(b, static_cast<uint32_t>(s.mesh.V.size()));
   put<uint32_t>(b, static_cast<uint32_t>(s.mesh.F.size()));
   put<uint32_t>(b, static_cast<uint32_t>(s.traversal.components.size()));
+  // Indices and targets (stored as target + 2, so EOS = 0, STOP = 1) take 2 bytes when
+  // every vertex index fits, else 4.
+  const uint32_t width = s.mesh.V.size() + 2 <= 0xFFFF ? 2 : 4;
+  put<uint32_t>(b, width);
+  auto index = [&](int64_t v) {
+    if (width == 2) put<uint16_t>(b, static_cast<uint16_t>(v));
+    else put<uint32_t>(b, static_cast<uint32_t>(v));
+  };
   for (auto& v : s.mesh.V)
     for (int32_t c : v) put<uint16_t>(b, static_cast<uint16_t>(c));
   for (auto& f : s.mesh.F)
-    for (int32_t c : f) put<int32_t>(b, c);
+    for (int32_t c : f) index(c);
   for (auto& c : s.traversal.components) {
     if (c.inputs.empty()) fail("empty component cannot be written");
-    put<int32_t>(b, c.inputs[0][0]);
-    put<int32_t>(b, c.inputs[0][1]);
+    index(c.inputs[0][0]);
+    index(c.inputs[0][1]);
     put<uint32_t>(b, static_cast<uint32_t>(c.targets.size()));
-    for (int32_t t : c.targets) put<int32_t>(b, t);
+    for (int32_t t : c.targets) {
+      if (t < kEos || t >= static_cast<int64_t>(s.mesh.V.size())) fail("target {} is not a vertex, STOP or EOS", t);
+      index(static_cast<int64_t>(t) + 2);
+    }
   }
   put<uint32_t>(b, static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(b.size()))));
   return b;

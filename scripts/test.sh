@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The whole test suite: installs dependencies (Debian packages), builds, runs ctest.
+# Usage (as root on Debian 12): scripts/test.sh [ctest args, e.g. -L core]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh
+scripts/build.sh
+ctest --test-dir build --output-on-failure --timeout 600 -j 2 "$@"
