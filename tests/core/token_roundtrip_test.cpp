@@ -58,6 +58,14 @@ TEST(RoundTrip, SharedObjaverseMeshes) {
         EXPECT_EQ(bits, 7) << name << " must be tokenizable at 9 bits";
 }
 
+TEST(RoundTrip, SharedDenseTextTo3DMeshesAt10Bits) {
+  // ~50k-face Luma Genie meshes: at 10 bits most stay manifold and must round-trip.
+  int ok = 0;
+  for (const char* name : {"luma_box.glb", "luma_bunny.glb", "luma_cat.glb", "luma_helmet.glb", "luma_humanoid.glb"})
+    ok += check_round_trip(read_mesh(test::shared_dir() + "/meshes/" + name), 10, name);
+  EXPECT_GE(ok, 4);
+}
+
 TEST(RoundTrip, GeneratedMeshesAt7And9Bits) {
   struct Case { const char* name; Mesh m; };
   std::vector<Case> cases = {
