@@ -1,0 +1,172 @@
+#include "treemesh/eval/metrics.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <nanoflann.hpp>
+
+#include "treemesh/error.hpp"
+#include "treemesh/eval/area_sampling.hpp"
+#include "vec3_ops.hpp"
+
+namespace treemesh::eval {
+using namespace detail;
+
+namespace {
+struct PointCloudAdaptor {
+  const std::vector<Vec3>& pts;
+  size_t kdtree_get_point_count() const { return pts.size(); }
+  double kdtree_get_pt(size_t i, size_t dim) const { return pts[i][dim]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<
+    nanoflann::L2_Simple_Adaptor<double, PointCloudAdaptor>, PointCloudAdaptor, 3>;
+
+// Mean distance from samples of one mesh to the exact surface of the other. [O(N log F)]
+double mean_surface_distance(const std::vector<Vec3>& from, const TriangleBVH& to) {
+  double sum = 0.0;
+  for (const Vec3& p : from) sum += std::sqrt(to.closest(p).distance2);
+  return from.empty() ? 0.0 : sum / static_cast<double>(from.size());
+}
+// Face corners in range and coordinates finite (mesh::validate does this once it is on main).
+void check_indices(const Mesh& m, const char* which) {
+  for (size_t f = 0; f < m.F.size(); ++f)
+    for (int32_t v : m.F[f])
+      if (v < 0 || static_cast<size_t>(v) >= m.V.size())
+        fail("{} mesh: face {} has corner {} outside 0..{}", which, f, v, m.V.size());
+  for (size_t v = 0; v < m.V.size(); ++v)
+    for (double c : m.V[v])
+      if (!std::isfinite(c)) fail("{} mesh: vertex {} is not finite", which, v);
+}
+}  // namespace
+
+Normalization parse_normalization(const std::string& name) {
+  if (name == "independent") return Normalization::Independent;
+  if (name == "reference") return Normalization::Reference;
+  if (name == "none") return Normalization::None;
+  fail("unknown normalization '{}' (expected independent, reference or none)", name);
+}
+
+std::string to_string(Normalization n) {
+  switch (n) {
+    case Normalization::Independent: return "independent";
+    case Normalization::Reference: return "reference";
+    case Normalization::None: return "none";
+  }
+  return "?";
+}
+
+BoxFrame box_frame(const Mesh& m) {
+  BoxFrame fr;
+  if (m.F.empty()) return fr;
+  Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+  for (const Face& f : m.F)
+    for (int32_t v : f)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], m.V[v][k]);
+        hi[k] = std::max(hi[k], m.V[v][k]);
+      }
+  fr.center = mul(add(lo, hi), 0.5);
+  fr.diagonal = norm(sub(hi, lo));
+  return fr;
+}
+
+void apply_frame(Mesh& m, const BoxFrame& frame) {
+  if (!(frame.diagonal > 0.0)) fail("cannot normalize: the mesh's bounding box has zero diagonal");
+  for (Vec3& v : m.V) v = mul(sub(v, frame.center), 1.0 / frame.diagonal);
+}
+
+NormalAgreement normal_agreement(const Mesh& from, const Mesh& to, const TriangleBVH& to_tree) {
+  NormalAgreement r;
+  r.cosine.assign(from.F.size(), std::numeric_limits<double>::quiet_NaN());
+  r.closest_face.assign(from.F.size(), -1);
+  int64_t flipped = 0;
+  for (size_t f = 0; f < from.F.size(); ++f) {
+    const Face& t = from.F[f];
+    Vec3 n = face_cross(from, t);
+    double len = norm(n);
+    if (!(len > 0.0)) continue;
+    Vec3 centroid = mul(add(add(from.V[t[0]], from.V[t[1]]), from.V[t[2]]), 1.0 / 3.0);
+    ClosestHit hit = to_tree.closest(centroid);
+    r.closest_face[f] = hit.face;
+    Vec3 m = face_cross(to, to.F[hit.face]);
+    double mlen = norm(m);
+    if (!(mlen > 0.0)) continue;  // closest face degenerate: no normal to compare
+    double c = std::clamp(dot(n, m) / (len * mlen), -1.0, 1.0);
+    r.cosine[f] = c;
+    r.mean += c;
+    r.mean_abs += std::abs(c);
+    if (c < 0) ++flipped;
+    ++r.counted;
+  }
+  if (r.counted > 0) {
+    r.mean /= static_cast<double>(r.counted);
+    r.mean_abs /= static_cast<double>(r.counted);
+    r.flipped_fraction = static_cast<double>(flipped) / static_cast<double>(r.counted);
+  }
+  return r;
+}
+
+double mean_nearest_distance(const std::vector<Vec3>& from, const std::vector<Vec3>& to) {
+  if (from.empty() || to.empty()) return 0.0;
+  PointCloudAdaptor adaptor{to};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  double sum = 0.0;
+  for (const Vec3& p : from) {
+    uint32_t index = 0;
+    double d2 = 0.0;
+    tree.knnSearch(p.data(), 1, &index, &d2);
+    sum += std::sqrt(d2);
+  }
+  return sum / static_cast<double>(from.size());
+}
+
+PairMetrics evaluate_pair(const Mesh& pred_in, const Mesh& ref_in, const EvalOptions& options) {
+  check_indices(pred_in, "predicted");
+  check_indices(ref_in, "reference");
+  if (pred_in.F.empty()) fail("predicted mesh has no faces");
+  if (ref_in.F.empty()) fail("reference mesh has no faces");
+  if (options.points < 1) fail("--points must be at least 1 (got {})", options.points);
+  Mesh pred = pred_in, ref = ref_in;
+  switch (options.normalization) {
+    case Normalization::Independent:
+      apply_frame(pred, box_frame(pred));
+      apply_frame(ref, box_frame(ref));
+      break;
+    case Normalization::Reference: {
+      BoxFrame fr = box_frame(ref);
+      apply_frame(pred, fr);
+      apply_frame(ref, fr);
+      break;
+    }
+    case Normalization::None: break;
+  }
+  PairMetrics r;
+  r.points = options.points;
+  r.normalization = options.normalization;
+  r.pred = compute_mesh_stats(pred);
+  r.ref = compute_mesh_stats(ref);
+
+  SurfaceSamples sp = sample_by_area(pred, options.points, options.seed);
+  SurfaceSamples sr = sample_by_area(ref, options.points, options.seed);
+  r.chamfer_pred_to_ref = mean_nearest_distance(sp.points, sr.points);
+  r.chamfer_ref_to_pred = mean_nearest_distance(sr.points, sp.points);
+  r.chamfer = 0.5 * (r.chamfer_pred_to_ref + r.chamfer_ref_to_pred);
+
+  TriangleBVH pred_tree(pred), ref_tree(ref);
+  r.chamfer_surface = 0.5 * (mean_surface_distance(sp.points, ref_tree) +
+                             mean_surface_distance(sr.points, pred_tree));
+  NormalAgreement a = normal_agreement(pred, ref, ref_tree);
+  NormalAgreement b = normal_agreement(ref, pred, pred_tree);
+  r.nc_pred_to_ref = a.mean;
+  r.nc_ref_to_pred = b.mean;
+  r.abs_nc_pred_to_ref = a.mean_abs;
+  r.abs_nc_ref_to_pred = b.mean_abs;
+  r.nc = 0.5 * (a.mean + b.mean);
+  r.abs_nc = 0.5 * (a.mean_abs + b.mean_abs);
+  r.flipped_fraction = a.flipped_fraction;
+  return r;
+}
+
+}  // namespace treemesh::eval

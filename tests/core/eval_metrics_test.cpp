@@ -1,0 +1,220 @@
+// Metrics with known answers: exact closest points, Chamfer and NC on meshes whose distances
+// can be derived by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "eval_shapes.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/eval/mesh_stats.hpp"
+#include "treemesh/eval/metrics.hpp"
+#include "treemesh/eval/triangle_bvh.hpp"
+
+using namespace treemesh;
+using namespace treemesh::eval;
+using namespace treemesh::eval::test;
+
+namespace {
+double d2(const Vec3& a, const Vec3& b) {
+  return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
+}
+}  // namespace
+
+TEST(EvalClosestPoint, MatchesDenseBarycentricSearch) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-2, 2);
+  for (int trial = 0; trial < 200; ++trial) {
+    Vec3 a{u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng)}, c{u(rng), u(rng), u(rng)};
+    Vec3 p{u(rng), u(rng), u(rng)};
+    Vec3 q = closest_point_on_triangle(p, a, b, c);
+    double exact = d2(p, q);
+    double best = INFINITY;
+    const int n = 200;
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; i + j <= n; ++j) {
+        double s = double(i) / n, t = double(j) / n;
+        Vec3 x{a[0] + s * (b[0] - a[0]) + t * (c[0] - a[0]), a[1] + s * (b[1] - a[1]) + t * (c[1] - a[1]),
+               a[2] + s * (b[2] - a[2]) + t * (c[2] - a[2])};
+        best = std::min(best, d2(p, x));
+      }
+    // The exact point is never beaten by the grid and the grid gets close to it.
+    EXPECT_LE(exact, best + 1e-12) << "trial " << trial;
+    EXPECT_NEAR(std::sqrt(exact), std::sqrt(best), 0.05) << "trial " << trial;
+  }
+}
+
+TEST(EvalClosestPoint, DegenerateTriangleUsesItsEdges) {
+  Vec3 q = closest_point_on_triangle({0.5, 1, 0}, {0, 0, 0}, {1, 0, 0}, {2, 0, 0});
+  EXPECT_NEAR(q[0], 0.5, 1e-12);
+  EXPECT_NEAR(q[1], 0.0, 1e-12);
+}
+
+TEST(EvalBvh, AgreesWithBruteForce) {
+  Mesh m = icosphere(3);
+  TriangleBVH tree(m);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  for (int trial = 0; trial < 300; ++trial) {
+    Vec3 p{u(rng), u(rng), u(rng)};
+    double best = INFINITY;
+    for (const Face& f : m.F) best = std::min(best, d2(p, closest_point_on_triangle(p, m.V[f[0]], m.V[f[1]], m.V[f[2]])));
+    EXPECT_DOUBLE_EQ(tree.closest(p).distance2, best);
+  }
+}
+
+TEST(EvalSampling, UniformByAreaAndDeterministic) {
+  // Two boxes' worth of area on one plane split 1:3 must receive samples 1:3.
+  Mesh m = square_grid(1, 0.5, 0.0);              // area 1
+  Mesh big = translated(square_grid(1, 1.0, 0.0), {3, 0, 0});  // area 4... scaled below
+  big.V.clear();
+  big = translated(square_grid(2, std::sqrt(3.0) / 2, 0.0), {3, 0, 0});  // area 3
+  int32_t off = static_cast<int32_t>(m.V.size());
+  for (auto& v : big.V) m.V.push_back(v);
+  for (auto f : big.F) m.F.push_back({f[0] + off, f[1] + off, f[2] + off});
+  SurfaceSamples s = sample_by_area(m, 40000, 11);
+  int64_t right = 0;
+  for (auto& p : s.points) right += p[0] > 2.0;
+  EXPECT_NEAR(double(right) / 40000, 0.75, 0.01);
+  SurfaceSamples again = sample_by_area(m, 40000, 11);
+  EXPECT_EQ(s.points, again.points);
+  Mesh flat;
+  flat.V = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  flat.F = {{0, 1, 2}};
+  EXPECT_THROW(sample_by_area(flat, 10, 1), Error);
+}
+
+TEST(EvalMetrics, MeshAgainstItself) {
+  Mesh m = icosphere(2);
+  PairMetrics r = evaluate_pair(m, m, {.points = 20000});
+  EXPECT_EQ(r.chamfer, 0.0);
+  EXPECT_LT(r.chamfer_surface, 1e-12);
+  EXPECT_DOUBLE_EQ(r.nc, 1.0);
+  EXPECT_DOUBLE_EQ(r.abs_nc, 1.0);
+  EXPECT_EQ(r.flipped_fraction, 0.0);
+}
+
+TEST(EvalMetrics, FlippedCopyHasNcMinusOne) {
+  Mesh m = icosphere(2);
+  PairMetrics r = evaluate_pair(flipped(m), m, {.points = 5000});
+  EXPECT_DOUBLE_EQ(r.nc, -1.0);
+  EXPECT_DOUBLE_EQ(r.abs_nc, 1.0);
+  EXPECT_DOUBLE_EQ(r.flipped_fraction, 1.0);
+  EXPECT_LT(r.chamfer_surface, 1e-12);
+}
+
+TEST(EvalMetrics, ParallelPlanesAtOffsetD) {
+  const double d = 0.05;
+  Mesh a = square_grid(8, 1.0, 0.0), b = square_grid(5, 1.0, d);  // different grids: different samples
+  PairMetrics r = evaluate_pair(a, b, {.points = 20000, .normalization = Normalization::None});
+  // Every sample projects inside the other square: its distance to that surface is exactly d.
+  EXPECT_NEAR(r.chamfer_surface, d, 1e-12);
+  // Point-to-point distances are at least d, plus about the sample spacing (sqrt(4/20000)).
+  EXPECT_GT(r.chamfer, d);
+  EXPECT_LT(r.chamfer, d + 0.01);
+  EXPECT_DOUBLE_EQ(r.nc, 1.0);
+}
+
+TEST(EvalMetrics, TranslatedCubeMatchesAnalyticMean) {
+  // Unit cube against its copy shifted by t along x. From one cube to the other surface:
+  // face x=0: t; face x=1 (inside the other): E[min(t, y, 1-y, z, 1-z)] = (1 - (1-2t)^3) / 6;
+  // the four side faces: E[max(0, t - x)] = t^2 / 2. Six unit faces, same both ways.
+  const double t = 0.1;
+  double expected = (t + (1 - std::pow(1 - 2 * t, 3)) / 6 + 4 * t * t / 2) / 6;
+  Mesh a = box({0, 0, 0}, {1, 1, 1});
+  PairMetrics r = evaluate_pair(translated(a, {t, 0, 0}), a, {.points = 40000, .normalization = Normalization::None});
+  EXPECT_NEAR(r.chamfer_surface, expected, 0.02 * expected);
+  EXPECT_GT(r.chamfer, r.chamfer_surface);
+  // With reference normalization both cubes are scaled by 1/sqrt(3): distances too.
+  PairMetrics n = evaluate_pair(translated(a, {t, 0, 0}), a, {.points = 40000, .normalization = Normalization::Reference});
+  EXPECT_NEAR(n.chamfer_surface, expected / std::sqrt(3.0), 0.02 * expected);
+  // Independent normalization removes the shift entirely.
+  PairMetrics i = evaluate_pair(translated(a, {t, 0, 0}), a, {.points = 2000});
+  EXPECT_LT(i.chamfer_surface, 1e-12);
+}
+
+TEST(EvalMetrics, SphereAgainstFinerSphere) {
+  Mesh coarse = icosphere(2), fine = icosphere(4);
+  // Both are inscribed in the unit sphere; every point of either lies within 1 - h of the
+  // other surface, h = the smallest coarse face-centroid radius (derivation in docs/eval.md).
+  double h = 1.0;
+  for (const Face& f : coarse.F) {
+    Vec3 c{0, 0, 0};
+    for (int32_t v : f)
+      for (int k = 0; k < 3; ++k) c[k] += coarse.V[v][k] / 3;
+    h = std::min(h, std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]));
+  }
+  PairMetrics r = evaluate_pair(coarse, fine, {.points = 20000, .normalization = Normalization::None});
+  EXPECT_GT(r.chamfer_surface, 0.0);
+  EXPECT_LT(r.chamfer_surface, 1.0 - h);
+  EXPECT_GT(r.nc, 0.98);
+  EXPECT_LT(r.nc, 1.0);
+  EXPECT_EQ(r.flipped_fraction, 0.0);
+  // A finer pair is closer.
+  PairMetrics closer = evaluate_pair(icosphere(3), fine, {.points = 20000, .normalization = Normalization::None});
+  EXPECT_LT(closer.chamfer_surface, r.chamfer_surface);
+  EXPECT_GT(closer.nc, r.nc);
+}
+
+TEST(EvalMetrics, BadInputIsAnError) {
+  Mesh m = icosphere(1);
+  Mesh broken = m;
+  broken.F[3][1] = 999;
+  EXPECT_THROW(evaluate_pair(broken, m), Error);
+  EXPECT_THROW(evaluate_pair(Mesh{}, m), Error);
+  EXPECT_THROW(parse_normalization("unit"), Error);
+}
+
+TEST(EvalStats, TopologyFlags) {
+  MeshStats cube = compute_mesh_stats(box({0, 0, 0}, {1, 1, 1}));
+  EXPECT_EQ(cube.faces, 12);
+  EXPECT_EQ(cube.vertices, 8);
+  EXPECT_EQ(cube.components, 1);
+  EXPECT_TRUE(cube.watertight);
+  EXPECT_TRUE(cube.oriented);
+  EXPECT_NEAR(cube.area, 6.0, 1e-12);
+
+  MeshStats plane = compute_mesh_stats(square_grid(3, 1.0, 0.0));
+  EXPECT_FALSE(plane.watertight);
+  EXPECT_TRUE(plane.manifold);
+  EXPECT_EQ(plane.boundary_edges, 12);
+
+  Mesh two = box({0, 0, 0}, {1, 1, 1});
+  Mesh other = box({2, 0, 0}, {3, 1, 1});
+  for (auto f : other.F) two.F.push_back({f[0] + 8, f[1] + 8, f[2] + 8});
+  for (auto v : other.V) two.V.push_back(v);
+  EXPECT_EQ(compute_mesh_stats(two).components, 2);
+
+  Mesh one_flipped = box({0, 0, 0}, {1, 1, 1});
+  std::swap(one_flipped.F[0][1], one_flipped.F[0][2]);
+  MeshStats s = compute_mesh_stats(one_flipped);
+  EXPECT_TRUE(s.manifold);
+  EXPECT_FALSE(s.oriented);
+
+  Mesh fin;  // three triangles on one edge
+  fin.V = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
+  fin.F = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
+  MeshStats f = compute_mesh_stats(fin);
+  EXPECT_EQ(f.nonmanifold_edges, 1);
+  EXPECT_FALSE(f.manifold);
+
+  Mesh bowtie;  // two triangles sharing only a vertex
+  bowtie.V = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {-1, 0, 0}, {-1, -1, 0}};
+  bowtie.F = {{0, 1, 2}, {0, 3, 4}};
+  MeshStats b = compute_mesh_stats(bowtie);
+  EXPECT_EQ(b.nonmanifold_vertices, 1);
+  EXPECT_EQ(b.components, 2);
+
+  // A cube whose faces do not share vertex records is still one closed surface.
+  Mesh split;
+  Mesh c = box({0, 0, 0}, {1, 1, 1});
+  for (auto f : c.F) {
+    int32_t o = static_cast<int32_t>(split.V.size());
+    for (int32_t v : f) split.V.push_back(c.V[v]);
+    split.F.push_back({o, o + 1, o + 2});
+  }
+  MeshStats w = compute_mesh_stats(split);
+  EXPECT_TRUE(w.watertight);
+  EXPECT_EQ(w.vertices, 8);
+}
