@@ -12,6 +12,24 @@ target_link_libraries(treemesh_core
   PUBLIC fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE assimp::assimp meshoptimizer::meshoptimizer nanoflann::nanoflann ZLIB::ZLIB)
 target_compile_definitions(treemesh_core PUBLIC TREEMESH_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+# eval: convex hull baseline (qhull), PNG renders (libpng), surface reconstruction baselines
+# (Open3D, optional: without it those two baselines report that they are not built in).
+find_package(Qhull REQUIRED)
+find_package(PNG REQUIRED)
+find_package(Open3D QUIET)
+# treemesh_core is static: its private link targets must be visible where it is linked.
+set_target_properties(Qhull::qhull_r PNG::PNG PROPERTIES IMPORTED_GLOBAL TRUE)
+target_link_libraries(treemesh_core PRIVATE Qhull::qhull_r PNG::PNG)
+if(Open3D_FOUND)
+  foreach(t Open3D::Open3D Open3D::3rdparty_eigen3 Open3D::3rdparty_fmt Eigen3::Eigen)
+    if(TARGET ${t})
+      set_target_properties(${t} PROPERTIES IMPORTED_GLOBAL TRUE)
+    endif()
+  endforeach()
+  target_link_libraries(treemesh_core PRIVATE Open3D::Open3D)
+  target_compile_definitions(treemesh_core PRIVATE TREEMESH_HAVE_OPEN3D=1)
+endif()
+target_compile_definitions(treemesh_core PRIVATE TREEMESH_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 
 # treemesh_torch: model, checkpoints, generation, training (LibTorch).
 if(TREEMESH_WITH_TORCH)

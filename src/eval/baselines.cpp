@@ -1,0 +1,50 @@
+#include "treemesh/eval/baselines.hpp"
+
+#include "treemesh/error.hpp"
+#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/eval/metrics.hpp"
+
+namespace treemesh::eval {
+
+BaselineKind parse_baseline_kind(const std::string& name) {
+  if (name == "decimate") return BaselineKind::Decimate;
+  if (name == "poisson") return BaselineKind::Poisson;
+  if (name == "ball-pivot") return BaselineKind::BallPivot;
+  if (name == "hull") return BaselineKind::ConvexHull;
+  fail("unknown baseline '{}' (expected decimate, poisson, ball-pivot or hull)", name);
+}
+
+std::string to_string(BaselineKind kind) {
+  switch (kind) {
+    case BaselineKind::Decimate: return "decimate";
+    case BaselineKind::Poisson: return "poisson";
+    case BaselineKind::BallPivot: return "ball-pivot";
+    case BaselineKind::ConvexHull: return "hull";
+  }
+  return "?";
+}
+
+std::vector<BaselineKind> all_baseline_kinds() {
+  if (have_open3d())
+    return {BaselineKind::Decimate, BaselineKind::Poisson, BaselineKind::BallPivot, BaselineKind::ConvexHull};
+  return {BaselineKind::Decimate, BaselineKind::ConvexHull};
+}
+
+Mesh run_baseline(BaselineKind kind, const Mesh& ref_in, const BaselineOptions& options) {
+  if (ref_in.F.empty()) fail("baseline {}: the reference mesh has no faces", to_string(kind));
+  Mesh ref = ref_in;
+  apply_frame(ref, box_frame(ref));
+  int64_t budget = options.faces > 0 ? options.faces : static_cast<int64_t>(ref.F.size());
+  if (kind == BaselineKind::Decimate) return decimate_to_faces(ref, budget);
+  std::vector<Vec3> pts = sample_by_area(ref, options.points, options.seed).points;
+  Mesh surface;
+  switch (kind) {
+    case BaselineKind::Poisson: surface = reconstruct_poisson(pts, options.poisson_depth); break;
+    case BaselineKind::BallPivot: surface = reconstruct_ball_pivoting(pts); break;
+    case BaselineKind::ConvexHull: surface = convex_hull(pts); break;
+    case BaselineKind::Decimate: break;
+  }
+  return decimate_to_faces(surface, budget);
+}
+
+}  // namespace treemesh::eval
