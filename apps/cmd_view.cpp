@@ -1,0 +1,78 @@
+// treemesh view: a self-contained HTML page (no server) showing meshes side by side with one
+// orbit camera, or a gallery of thumbnails for a folder of meshes.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+
+#include "command.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/eval/comparison.hpp"
+#include "treemesh/eval/pairs.hpp"
+#include "treemesh/eval/render.hpp"
+#include "treemesh/eval/view_page.hpp"
+#include "treemesh/mesh/io.hpp"
+
+namespace {
+using namespace treemesh;
+using namespace treemesh::eval;
+namespace fs = std::filesystem;
+
+const bool registered = cli::add_command(
+    "view", "write an HTML page showing meshes side by side (or a gallery of a folder)", [](CLI::App& sub) {
+      struct Args {
+        std::vector<std::string> meshes;
+        std::string ref, points, out, gallery, title;
+        int64_t sample = 8192;
+      };
+      auto a = std::make_shared<Args>();
+      sub.add_option("meshes", a->meshes, "meshes to show");
+      sub.add_option("--ref", a->ref, "reference mesh: shown first; others get metrics and flipped faces in red");
+      sub.add_option("--points", a->points, "point cloud to show (vertex-only PLY, or any mesh: sampled by area)");
+      sub.add_option("--sample", a->sample, "points sampled when --points names a mesh")->capture_default_str();
+      sub.add_option("--gallery", a->gallery, "folder: a page of rendered thumbnails of every mesh in it");
+      sub.add_option("--title", a->title, "page title");
+      sub.add_option("-o,--out", a->out, "output HTML")->required();
+      return [a] {
+        if (!a->gallery.empty()) {
+          std::vector<fs::path> files;
+          for (auto& e : fs::recursive_directory_iterator(a->gallery)) {
+            std::string ext = e.path().extension().string();
+            if (e.is_regular_file() && (ext == ".obj" || ext == ".glb" || ext == ".ply" || ext == ".off")) files.push_back(e.path());
+          }
+          std::sort(files.begin(), files.end());
+          if (files.empty()) fail("{}: no meshes (.obj, .glb, .ply, .off) in this folder", a->gallery);
+          std::vector<GalleryEntry> entries;
+          for (auto& f : files) {
+            Mesh m = read_mesh(f.string());
+            GalleryEntry e{.name = fs::relative(f, a->gallery).string(), .png = encode_png(render_mesh(m, {.size = 320}))};
+            e.legend = {{"faces", m.F.size()}};
+            entries.push_back(std::move(e));
+          }
+          write_file_atomic(a->out, make_gallery_page(a->title.empty() ? a->gallery : a->title, entries));
+          std::printf("gallery of %zu meshes -> %s\n", entries.size(), a->out.c_str());
+          return 0;
+        }
+        if (a->meshes.empty() && a->ref.empty()) fail("view needs at least one mesh (or --gallery DIR)");
+        std::string script = load_viewer_script();
+        std::vector<NamedMesh> meshes;
+        for (auto& p : a->meshes) meshes.push_back({fs::path(p).filename().string(), read_mesh(p)});
+        std::optional<NamedMesh> ref;
+        if (!a->ref.empty()) ref = NamedMesh{fs::path(a->ref).filename().string(), read_mesh(a->ref)};
+        std::vector<Vec3> points;
+        if (!a->points.empty()) {
+          try {
+            Mesh pm = read_mesh(a->points);
+            points = sample_by_area(pm, a->sample, 1).points;
+          } catch (const Error&) {
+            points = read_points(a->points);  // no faces: a point cloud
+          }
+        }
+        auto panels = comparison_panels(meshes, ref, points, {.points = 20000});
+        std::string title = a->title.empty() ? "treemesh view" : a->title;
+        write_file_atomic(a->out, make_view_page(title, panels, script));
+        std::printf("%zu panels -> %s\n", panels.size(), a->out.c_str());
+        return 0;
+      };
+    });
+}  // namespace

@@ -1,0 +1,23 @@
+#pragma once
+// Which files to compare: a list file or a folder of predictions and references.
+#include <string>
+#include <vector>
+
+#include "treemesh/mesh/mesh.hpp"
+
+namespace treemesh::eval {
+
+struct PairSpec {
+  std::string name, pred, ref;
+};
+
+// LIST: a text file, one pair a line: "PRED REF [NAME]" (paths relative to the list's folder;
+// '#' starts a comment). DIR: DIR/pred/X.* paired with DIR/ref/X.* by file stem.
+// Throws Error naming the line or the unmatched file. [O(lines)]
+std::vector<PairSpec> read_pairs(const std::string& list_or_dir);
+
+// Points of any file assimp reads, faces ignored (a vertex-only PLY is a point cloud).
+// Throws Error "PATH: cannot read: REASON" / "PATH: no points". [O(file size)]
+std::vector<Vec3> read_points(const std::string& path);
+
+}  // namespace treemesh::eval

@@ -1,0 +1,56 @@
+#include "treemesh/eval/comparison.hpp"
+
+#include "treemesh/eval/mesh_stats.hpp"
+
+namespace treemesh::eval {
+
+namespace {
+nlohmann::json count_legend(const MeshStats& s) {
+  return {{"faces", s.faces}, {"vertices", s.vertices}, {"components", s.components},
+          {"watertight", s.watertight ? "yes" : "no"}};
+}
+}  // namespace
+
+std::vector<ViewPanel> comparison_panels(const std::vector<NamedMesh>& meshes, const std::optional<NamedMesh>& ref,
+                                         const std::vector<Vec3>& points, const EvalOptions& options) {
+  std::vector<ViewPanel> panels;
+  if (!points.empty()) {
+    ViewPanel p{.name = "input points", .is_points = true, .points = points};
+    p.legend = {{"points", points.size()}};
+    panels.push_back(std::move(p));
+  }
+  std::optional<Mesh> ref_frame;
+  if (ref) {
+    ViewPanel r{.name = ref->name + " (reference)", .mesh = ref->mesh};
+    r.legend = count_legend(compute_mesh_stats(ref->mesh));
+    panels.push_back(std::move(r));
+    ref_frame = ref->mesh;
+    apply_frame(*ref_frame, box_frame(*ref_frame));
+  }
+  for (const NamedMesh& nm : meshes) {
+    ViewPanel p{.name = nm.name, .mesh = nm.mesh};
+    if (ref) {
+      PairMetrics m = evaluate_pair(nm.mesh, ref->mesh, options);
+      p.legend = count_legend(m.pred);
+      p.legend["CD"] = m.chamfer;
+      p.legend["NC"] = m.nc;
+      p.legend["|NC|"] = m.abs_nc;
+      p.legend["flipped %"] = 100.0 * m.flipped_fraction;
+      // Flipped faces in the same frame evaluate_pair used.
+      Mesh pred = nm.mesh;
+      Mesh target = *ref_frame;
+      if (options.normalization == Normalization::Independent) apply_frame(pred, box_frame(pred));
+      else if (options.normalization == Normalization::Reference) apply_frame(pred, box_frame(ref->mesh));
+      else target = ref->mesh;
+      NormalAgreement a = normal_agreement(pred, target, TriangleBVH(target));
+      for (size_t f = 0; f < a.cosine.size(); ++f)
+        if (a.cosine[f] < 0) p.flipped.push_back(static_cast<int32_t>(f));
+    } else {
+      p.legend = count_legend(compute_mesh_stats(nm.mesh));
+    }
+    panels.push_back(std::move(p));
+  }
+  return panels;
+}
+
+}  // namespace treemesh::eval
