@@ -6,7 +6,7 @@
 
 #include "command.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/mesh/sampling.hpp"
 #include "treemesh/eval/comparison.hpp"
 #include "treemesh/eval/pairs.hpp"
 #include "treemesh/eval/render.hpp"
@@ -63,7 +63,7 @@ const bool registered = cli::add_command(
         if (!a->points.empty()) {
           try {
             Mesh pm = read_mesh(a->points);
-            points = sample_by_area(pm, a->sample, 1).points;
+            points = sample_surface_points(pm, a->sample, 1);
           } catch (const Error&) {
             points = read_points(a->points);  // no faces: a point cloud
           }

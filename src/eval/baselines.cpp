@@ -1,7 +1,7 @@
 #include "treemesh/eval/baselines.hpp"
 
 #include "treemesh/error.hpp"
-#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/mesh/sampling.hpp"
 #include "treemesh/eval/metrics.hpp"
 
 namespace treemesh::eval {
@@ -36,7 +36,7 @@ Mesh run_baseline(BaselineKind kind, const Mesh& ref_in, const BaselineOptions& 
   apply_frame(ref, box_frame(ref));
   int64_t budget = options.faces > 0 ? options.faces : static_cast<int64_t>(ref.F.size());
   if (kind == BaselineKind::Decimate) return decimate_to_faces(ref, budget);
-  std::vector<Vec3> pts = sample_by_area(ref, options.points, options.seed).points;
+  std::vector<Vec3> pts = sample_surface_points(ref, options.points, options.seed);
   Mesh surface;
   switch (kind) {
     case BaselineKind::Poisson: surface = reconstruct_poisson(pts, options.poisson_depth); break;

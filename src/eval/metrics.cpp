@@ -6,7 +6,7 @@
 #include <nanoflann.hpp>
 
 #include "treemesh/error.hpp"
-#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/mesh/sampling.hpp"
 #include "vec3_ops.hpp"
 
 namespace treemesh::eval {
@@ -28,16 +28,6 @@ double mean_surface_distance(const std::vector<Vec3>& from, const TriangleBVH& t
   double sum = 0.0;
   for (const Vec3& p : from) sum += std::sqrt(to.closest(p).distance2);
   return from.empty() ? 0.0 : sum / static_cast<double>(from.size());
-}
-// Face corners in range and coordinates finite (mesh::validate does this once it is on main).
-void check_indices(const Mesh& m, const char* which) {
-  for (size_t f = 0; f < m.F.size(); ++f)
-    for (int32_t v : m.F[f])
-      if (v < 0 || static_cast<size_t>(v) >= m.V.size())
-        fail("{} mesh: face {} has corner {} outside 0..{}", which, f, v, m.V.size());
-  for (size_t v = 0; v < m.V.size(); ++v)
-    for (double c : m.V[v])
-      if (!std::isfinite(c)) fail("{} mesh: vertex {} is not finite", which, v);
 }
 }  // namespace
 
@@ -123,8 +113,16 @@ double mean_nearest_distance(const std::vector<Vec3>& from, const std::vector<Ve
 }
 
 PairMetrics evaluate_pair(const Mesh& pred_in, const Mesh& ref_in, const EvalOptions& options) {
-  check_indices(pred_in, "predicted");
-  check_indices(ref_in, "reference");
+  try {
+    validate(pred_in);
+  } catch (const Error& e) {
+    fail("predicted mesh: {}", e.what());
+  }
+  try {
+    validate(ref_in);
+  } catch (const Error& e) {
+    fail("reference mesh: {}", e.what());
+  }
   if (pred_in.F.empty()) fail("predicted mesh has no faces");
   if (ref_in.F.empty()) fail("reference mesh has no faces");
   if (options.points < 1) fail("--points must be at least 1 (got {})", options.points);
@@ -148,15 +146,15 @@ PairMetrics evaluate_pair(const Mesh& pred_in, const Mesh& ref_in, const EvalOpt
   r.pred = compute_mesh_stats(pred);
   r.ref = compute_mesh_stats(ref);
 
-  SurfaceSamples sp = sample_by_area(pred, options.points, options.seed);
-  SurfaceSamples sr = sample_by_area(ref, options.points, options.seed);
-  r.chamfer_pred_to_ref = mean_nearest_distance(sp.points, sr.points);
-  r.chamfer_ref_to_pred = mean_nearest_distance(sr.points, sp.points);
+  std::vector<Vec3> sp = sample_surface_points(pred, options.points, options.seed);
+  std::vector<Vec3> sr = sample_surface_points(ref, options.points, options.seed);
+  r.chamfer_pred_to_ref = mean_nearest_distance(sp, sr);
+  r.chamfer_ref_to_pred = mean_nearest_distance(sr, sp);
   r.chamfer = 0.5 * (r.chamfer_pred_to_ref + r.chamfer_ref_to_pred);
 
   TriangleBVH pred_tree(pred), ref_tree(ref);
-  r.chamfer_surface = 0.5 * (mean_surface_distance(sp.points, ref_tree) +
-                             mean_surface_distance(sr.points, pred_tree));
+  r.chamfer_surface = 0.5 * (mean_surface_distance(sp, ref_tree) +
+                             mean_surface_distance(sr, pred_tree));
   NormalAgreement a = normal_agreement(pred, ref, ref_tree);
   NormalAgreement b = normal_agreement(ref, pred, pred_tree);
   r.nc_pred_to_ref = a.mean;

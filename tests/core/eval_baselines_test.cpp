@@ -4,7 +4,7 @@
 
 #include "eval_shapes.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/mesh/sampling.hpp"
 #include "treemesh/eval/baselines.hpp"
 #include "treemesh/eval/mesh_stats.hpp"
 #include "treemesh/eval/metrics.hpp"
@@ -29,7 +29,7 @@ TEST(EvalBaselines, DecimateReachesBudgetAndStaysClose) {
 
 TEST(EvalBaselines, ConvexHullContainsAllPointsWithOutwardFaces) {
   Mesh cube = box({0, 0, 0}, {1, 1, 1});
-  std::vector<Vec3> pts = sample_by_area(icosphere(1, 0.3), 500, 5).points;  // interior points
+  std::vector<Vec3> pts = sample_surface_points(icosphere(1, 0.3), 500, 5);  // interior points
   for (auto& p : pts)
     for (double& c : p) c += 0.5;
   for (const Vec3& v : cube.V) pts.push_back(v);
@@ -42,7 +42,7 @@ TEST(EvalBaselines, ConvexHullContainsAllPointsWithOutwardFaces) {
   PairMetrics r = evaluate_pair(hull, cube, {.points = 5000, .normalization = Normalization::None});
   EXPECT_DOUBLE_EQ(r.nc, 1.0);  // outward like the cube
 
-  std::vector<Vec3> sphere_pts = sample_by_area(icosphere(3), 2000, 9).points;
+  std::vector<Vec3> sphere_pts = sample_surface_points(icosphere(3), 2000, 9);
   Mesh h = convex_hull(sphere_pts);
   EXPECT_TRUE(compute_mesh_stats(h).watertight);
   for (const Face& f : h.F) {  // every point on the inner side of every face plane
@@ -55,7 +55,7 @@ TEST(EvalBaselines, ConvexHullContainsAllPointsWithOutwardFaces) {
 }
 
 TEST(EvalBaselines, ConvexHullOfFlatCloudIsAnError) {
-  std::vector<Vec3> flat = sample_by_area(square_grid(2, 1.0, 0.0), 100, 1).points;
+  std::vector<Vec3> flat = sample_surface_points(square_grid(2, 1.0, 0.0), 100, 1);
   EXPECT_THROW(convex_hull(flat), Error);
   EXPECT_THROW(convex_hull({{0, 0, 0}, {1, 0, 0}}), Error);
 }
@@ -63,7 +63,7 @@ TEST(EvalBaselines, ConvexHullOfFlatCloudIsAnError) {
 TEST(EvalBaselines, ReconstructionsRecoverASphere) {
   if (!have_open3d()) GTEST_SKIP() << "built without Open3D";
   Mesh sphere = icosphere(4, 0.5);
-  std::vector<Vec3> pts = sample_by_area(sphere, 4000, 2).points;
+  std::vector<Vec3> pts = sample_surface_points(sphere, 4000, 2);
   Mesh poisson = reconstruct_poisson(pts, 5);
   PairMetrics p = evaluate_pair(poisson, sphere, {.points = 10000, .normalization = Normalization::None});
   EXPECT_LT(p.chamfer_surface, 0.01);

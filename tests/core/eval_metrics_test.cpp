@@ -7,7 +7,7 @@
 
 #include "eval_shapes.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/mesh/sampling.hpp"
 #include "treemesh/eval/mesh_stats.hpp"
 #include "treemesh/eval/metrics.hpp"
 #include "treemesh/eval/triangle_bvh.hpp"
@@ -62,27 +62,6 @@ TEST(EvalBvh, AgreesWithBruteForce) {
     for (const Face& f : m.F) best = std::min(best, d2(p, closest_point_on_triangle(p, m.V[f[0]], m.V[f[1]], m.V[f[2]])));
     EXPECT_DOUBLE_EQ(tree.closest(p).distance2, best);
   }
-}
-
-TEST(EvalSampling, UniformByAreaAndDeterministic) {
-  // Two boxes' worth of area on one plane split 1:3 must receive samples 1:3.
-  Mesh m = square_grid(1, 0.5, 0.0);              // area 1
-  Mesh big = translated(square_grid(1, 1.0, 0.0), {3, 0, 0});  // area 4... scaled below
-  big.V.clear();
-  big = translated(square_grid(2, std::sqrt(3.0) / 2, 0.0), {3, 0, 0});  // area 3
-  int32_t off = static_cast<int32_t>(m.V.size());
-  for (auto& v : big.V) m.V.push_back(v);
-  for (auto f : big.F) m.F.push_back({f[0] + off, f[1] + off, f[2] + off});
-  SurfaceSamples s = sample_by_area(m, 40000, 11);
-  int64_t right = 0;
-  for (auto& p : s.points) right += p[0] > 2.0;
-  EXPECT_NEAR(double(right) / 40000, 0.75, 0.01);
-  SurfaceSamples again = sample_by_area(m, 40000, 11);
-  EXPECT_EQ(s.points, again.points);
-  Mesh flat;
-  flat.V = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
-  flat.F = {{0, 1, 2}};
-  EXPECT_THROW(sample_by_area(flat, 10, 1), Error);
 }
 
 TEST(EvalMetrics, MeshAgainstItself) {

@@ -11,7 +11,7 @@
 
 #include "eval_shapes.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/eval/area_sampling.hpp"
+#include "treemesh/mesh/sampling.hpp"
 #include "treemesh/eval/view_page.hpp"
 
 using namespace treemesh;
@@ -40,7 +40,7 @@ std::vector<ViewPanel> sample_panels() {
     pred.flipped.push_back(f);
   }
   pred.legend = {{"faces", 320}, {"NC", 0.75}};
-  ViewPanel pts{.name = "points", .is_points = true, .points = sample_by_area(icosphere(3), 2000, 1).points};
+  ViewPanel pts{.name = "points", .is_points = true, .points = sample_surface_points(icosphere(3), 2000, 1)};
   return {pts, ref, pred};
 }
 }  // namespace
