@@ -1,0 +1,53 @@
+// The eval CLI on the real nut mesh: itself gives CD 0 and NC 1, a halved decimation is close
+// but not identical, a missing file is a one-line error with exit status 1.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "core/test_util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+int run(const std::string& cmd, std::string* out) {
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
+  return WEXITSTATUS(pclose(p));
+}
+const std::string kNut = treemesh::test::shared_dir() + "/meshes/objaverse_nut.obj";
+}  // namespace
+
+TEST(EvalCli, RealMeshAgainstItselfAndItsDecimation) {
+  std::string cli = TREEMESH_CLI, out;
+  ASSERT_EQ(run(cli + " eval --json --points 20000 " + kNut + " " + kNut, &out), 0) << out;
+  auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["pairs"][0]["chamfer"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(j["pairs"][0]["nc"].get<double>(), 1.0);
+  EXPECT_EQ(j["pairs"][0]["pred"]["faces"].get<int>(), 678);
+
+  fs::path dec = fs::temp_directory_path() / ("treemesh_nut_" + std::to_string(getpid()) + ".obj");
+  out.clear();
+  ASSERT_EQ(run(cli + " baseline decimate " + kNut + " -o " + dec.string() + " --faces 339", &out), 0) << out;
+  out.clear();
+  ASSERT_EQ(run(cli + " eval --json --points 20000 " + dec.string() + " " + kNut, &out), 0) << out;
+  fs::remove(dec);
+  j = nlohmann::json::parse(out);
+  EXPECT_LE(j["pairs"][0]["pred"]["faces"].get<int>(), 339);
+  EXPECT_GT(j["pairs"][0]["chamfer_surface"].get<double>(), 0.0);
+  EXPECT_LT(j["pairs"][0]["chamfer_surface"].get<double>(), 0.01);
+  EXPECT_GT(j["pairs"][0]["nc"].get<double>(), 0.8);
+  EXPECT_LT(j["pairs"][0]["nc"].get<double>(), 1.0);
+}
+
+TEST(EvalCli, MissingFileIsOneLineError) {
+  std::string out;
+  EXPECT_EQ(run(std::string(TREEMESH_CLI) + " eval /nonexistent/a.obj " + kNut, &out), 1);
+  EXPECT_NE(out.find("treemesh: error: "), std::string::npos) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+}
