@@ -55,7 +55,17 @@ TorchCheckpoint& TorchCheckpoint::operator=(TorchCheckpoint&&) noexcept = defaul
 TorchCheckpoint::~TorchCheckpoint() = default;
 
 TorchCheckpoint TorchCheckpoint::open(const std::string& path, const std::string& dict_key) {
-  auto impl = std::make_unique<Impl>(ZipReader::open(path));
+  return from_zip(ZipReader::open(path), dict_key);
+}
+
+TorchCheckpoint TorchCheckpoint::open_bytes(std::string bytes, const std::string& name,
+                                            const std::string& dict_key) {
+  return from_zip(ZipReader::from_bytes(std::move(bytes), name), dict_key);
+}
+
+TorchCheckpoint TorchCheckpoint::from_zip(ZipReader zip_reader, const std::string& dict_key) {
+  const std::string path = zip_reader.path();
+  auto impl = std::make_unique<Impl>(std::move(zip_reader));
   impl->path = path;
   const ZipReader& zip = impl->zip;
 

@@ -49,6 +49,10 @@ void ZipReader::pread_exact(uint64_t offset, void* dst, size_t n) const {
     fail("{}: truncated: needs bytes {}..{} but the file has {}", path_, offset, offset + n,
          file_size_);
   auto* p = static_cast<unsigned char*>(dst);
+  if (fd_ < 0) {
+    if (n) std::memcpy(p, memory_.data() + offset, n);
+    return;
+  }
   while (n > 0) {
     size_t chunk = std::min<size_t>(n, size_t{1} << 30);
     ssize_t got = ::pread(fd_, p, chunk, static_cast<off_t>(offset));
@@ -71,6 +75,22 @@ ZipReader ZipReader::open(const std::string& path) {
   if (::fstat(z.fd_, &st) != 0) fail("{}: cannot stat: {}", path, std::strerror(errno));
   if (!S_ISREG(st.st_mode)) fail("{}: not a regular file", path);
   z.file_size_ = static_cast<uint64_t>(st.st_size);
+  z.parse();
+  return z;
+}
+
+ZipReader ZipReader::from_bytes(std::string bytes, const std::string& name) {
+  ZipReader z;
+  z.path_ = name;
+  z.memory_ = std::move(bytes);
+  z.file_size_ = z.memory_.size();
+  z.parse();
+  return z;
+}
+
+void ZipReader::parse() {
+  ZipReader& z = *this;
+  const std::string& path = path_;
   if (z.file_size_ < 22) fail("{}: not a zip archive (only {} bytes)", path, z.file_size_);
 
   // End of central directory: 22 bytes plus a comment of up to 65535 bytes at the end.
@@ -182,7 +202,6 @@ ZipReader ZipReader::open(const std::string& path) {
            "central directory at {}", path, shown, ent.compressed_size, ent.data_offset, cd_offset);
     z.entries_.push_back(std::move(ent));
   }
-  return z;
 }
 
 const ZipEntry* ZipReader::find(std::string_view name) const {
@@ -286,7 +305,7 @@ std::string ZipReader::read_string(const ZipEntry& e, size_t max_bytes) const {
 
 ZipReader::ZipReader(ZipReader&& o) noexcept
     : path_(std::move(o.path_)), fd_(o.fd_), file_size_(o.file_size_),
-      entries_(std::move(o.entries_)) {
+      memory_(std::move(o.memory_)), entries_(std::move(o.entries_)) {
   o.fd_ = -1;
 }
 
@@ -296,6 +315,7 @@ ZipReader& ZipReader::operator=(ZipReader&& o) noexcept {
     path_ = std::move(o.path_);
     fd_ = o.fd_;
     file_size_ = o.file_size_;
+    memory_ = std::move(o.memory_);
     entries_ = std::move(o.entries_);
     o.fd_ = -1;
   }

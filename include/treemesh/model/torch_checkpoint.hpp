@@ -16,6 +16,8 @@
 
 namespace treemesh {
 
+class ZipReader;
+
 // One tensor of the state dict: a view into a storage (torch._utils._rebuild_tensor_v2).
 struct TensorRecord {
   std::string name;                // state-dict key, e.g. "decoder.layers.0.1.to_q.weight"
@@ -35,6 +37,9 @@ class TorchCheckpoint {
   // dict ("model" for the reference checkpoints); empty = the top-level object itself must
   // be the state dict. Throws Error.
   static TorchCheckpoint open(const std::string& path, const std::string& dict_key = "model");
+  // The same for an archive held in memory (tests, fuzzing); `name` appears in messages.
+  static TorchCheckpoint open_bytes(std::string bytes, const std::string& name,
+                                    const std::string& dict_key = "model");
 
   const std::vector<TensorRecord>& tensors() const;  // in state-dict order
   const TensorRecord* find(const std::string& name) const;  // nullptr if absent [O(1)]
@@ -60,6 +65,7 @@ class TorchCheckpoint {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   TorchCheckpoint();
+  static TorchCheckpoint from_zip(ZipReader zip, const std::string& dict_key);
 };
 
 }  // namespace treemesh

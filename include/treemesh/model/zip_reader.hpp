@@ -25,6 +25,8 @@ class ZipReader {
   // Opens PATH and reads its central directory and local headers; throws Error
   // "PATH: <what is wrong>" for anything that is not a well-formed archive. [O(entries)]
   static ZipReader open(const std::string& path);
+  // The same over an archive held in memory (tests, fuzzing); `name` is used in messages.
+  static ZipReader from_bytes(std::string bytes, const std::string& name);
 
   const std::string& path() const { return path_; }
   uint64_t file_size() const { return file_size_; }
@@ -50,10 +52,12 @@ class ZipReader {
 
  private:
   ZipReader() = default;
+  void parse();
   void inflate_range(const ZipEntry& e, uint64_t offset, void* dst, size_t n, bool whole) const;
   std::string path_;
   int fd_ = -1;
   uint64_t file_size_ = 0;
+  std::string memory_;  // the archive itself when opened with from_bytes (fd_ is -1)
   std::vector<ZipEntry> entries_;
 };
 
