@@ -1,0 +1,89 @@
+// treemesh convert-weights IN -o OUT.tmw [--dtype keep|fp32|bf16|fp16]: PyTorch checkpoint
+// (or .tmw) -> .tmw, one tensor at a time (peak memory: the largest tensor, twice when
+// converting), checked against the reference layout, written atomically.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "command.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/model/state_dict_layout.hpp"
+#include "treemesh/model/weights_file.hpp"
+#include "treemesh/model/weights_source.hpp"
+
+namespace {
+
+struct Options {
+  std::string input, output, dtype = "keep";
+  bool no_check = false;
+};
+
+int run(const Options& o) {
+  using namespace treemesh;
+  const auto start = std::chrono::steady_clock::now();
+  WeightsSource src = WeightsSource::open(o.input);
+  const StateDictConfig cfg = src.state_dict_config();
+  if (!o.no_check) require_state_dict(src.named_shapes(), cfg, o.input);
+  const bool keep = o.dtype == "keep";
+  const DType target = keep ? DType::Float32 : dtype_from_name(o.dtype);
+  if (!keep && !dtype_is_floating(target)) fail("--dtype must be keep, fp32, bf16 or fp16");
+
+  std::vector<WeightsTensor> table;
+  uint64_t in_bytes = 0;
+  for (const auto& t : src.tensors()) {
+    WeightsTensor w;
+    w.name = t.name;
+    w.shape = t.shape;
+    w.dtype = (!keep && dtype_is_floating(t.dtype)) ? target : t.dtype;
+    table.push_back(std::move(w));
+    in_bytes += t.bytes();
+  }
+  nlohmann::json config = src.config();
+  config["format"] = "treemesh-weights";
+  config["state_dict_config"] = cfg;
+  config["converted_from"] = std::filesystem::path(o.input).filename().string();
+  config["source_format"] = src.format_name();
+  if (!keep) config["dtype"] = dtype_name(target);
+
+  WeightsWriter out(o.output, config, table);
+  const bool tty = ::isatty(2);
+  uint64_t done_bytes = 0;
+  int last_pct = -1;
+  std::vector<unsigned char> buf;
+  for (size_t i = 0; i < src.tensors().size(); ++i) {
+    const SourceTensor& t = src.tensors()[i];
+    const WeightsTensor& w = out.tensors()[i];
+    buf.resize(w.bytes);
+    src.read_as(t, w.dtype, buf.data(), buf.size());
+    out.write_next(buf.data(), buf.size());
+    done_bytes += t.bytes();
+    const int pct = in_bytes ? static_cast<int>(100 * done_bytes / in_bytes) : 100;
+    if (tty || pct / 10 != last_pct / 10 || i + 1 == src.tensors().size()) {
+      std::fprintf(stderr, "%sconvert-weights: %zu/%zu tensors, %.1f/%.1f MB (%d%%)%s", tty ? "\r" : "", i + 1,
+                   src.tensors().size(), done_bytes / 1e6, in_bytes / 1e6, pct, tty ? "" : "\n");
+      last_pct = pct;
+    }
+  }
+  out.finish();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr, "%swrote %s: %zu tensors, %s, %s, %.2f s\n", tty ? "\n" : "", o.output.c_str(),
+               table.size(), describe(cfg).c_str(), keep ? "dtypes kept" : dtype_name(target), secs);
+  return 0;
+}
+
+const bool registered = treemesh::cli::add_command(
+    "convert-weights", "Convert a PyTorch checkpoint (or .tmw) to treemesh's .tmw weights file",
+    [](CLI::App& sub) {
+      auto o = std::make_shared<Options>();
+      sub.add_option("input", o->input, "Checkpoint (.pt from torch.save, state dict under 'model') or .tmw")
+          ->required()->check(CLI::ExistingFile);
+      sub.add_option("-o,--output", o->output, "Output .tmw file (written atomically)")->required();
+      sub.add_option("--dtype", o->dtype, "Floating-point dtype of the output: keep, fp32, bf16 or fp16")
+          ->check(CLI::IsMember({"keep", "fp32", "bf16", "fp16"}));
+      sub.add_flag("--no-check", o->no_check, "Skip the check against the reference state-dict layout");
+      return [o] { return run(*o); };
+    });
+
+}  // namespace

@@ -1,0 +1,101 @@
+// treemesh inspect-model FILE [--json] [--strict]: what a weights file holds - format,
+// sizes (stored or inferred), parameter count, dtypes, per-module sizes and whether it
+// matches the reference state-dict layout. Reads only the metadata, never the tensor data.
+#include <cstdio>
+#include <map>
+
+#include "command.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/model/state_dict_layout.hpp"
+#include "treemesh/model/torch_checkpoint.hpp"
+#include "treemesh/model/weights_file.hpp"
+#include "treemesh/model/weights_source.hpp"
+
+namespace {
+
+struct Options {
+  std::string input;
+  bool json = false, strict = false;
+};
+
+int run(const Options& o) {
+  using namespace treemesh;
+  WeightsSource src = WeightsSource::open(o.input);
+  nlohmann::json j;
+  j["file"] = o.input;
+  j["format"] = src.format_name();
+  std::map<std::string, int64_t> dtypes;
+  std::map<std::string, std::pair<int64_t, int64_t>> groups;  // module -> (tensors, elements)
+  int64_t params = 0, elements = 0;
+  uint64_t bytes = 0;
+  for (const auto& t : src.tensors()) {
+    const int64_t n = t.numel();
+    dtypes[dtype_name(t.dtype)] += n;
+    auto& g = groups[t.name.substr(0, t.name.find('.'))];
+    g.first += 1;
+    g.second += n;
+    elements += n;
+    bytes += t.bytes();
+    if (t.name != "pc_encoder.point_embed.basis") params += n;
+  }
+  j["tensors"] = src.tensors().size();
+  j["parameters"] = params;
+  j["elements"] = elements;
+  j["tensor_bytes"] = bytes;
+  j["dtypes"] = dtypes;
+  for (const auto& [name, g] : groups) j["groups"][name] = {{"tensors", g.first}, {"elements", g.second}};
+  if (const TorchCheckpoint* pt = src.torch_checkpoint()) j["top_level"] = pt->top_level_summary();
+  if (const WeightsFile* w = src.weights_file()) {
+    j["version"] = w->version();
+    j["config"] = w->config();
+  }
+  bool valid = false;
+  try {
+    const StateDictConfig cfg = src.state_dict_config();
+    j["state_dict_config"] = cfg;
+    j["config_source"] = (src.weights_file() && src.config().contains("state_dict_config")) ? "stored" : "inferred from shapes";
+    const LayoutCheck check = check_state_dict(src.named_shapes(), expected_state_dict(cfg));
+    valid = check.ok();
+    j["valid"] = valid;
+    j["verdict"] = valid ? fmt::format("matches the reference layout ({} keys)", src.tensors().size()) : check.message();
+  } catch (const Error& e) {
+    j["valid"] = false;
+    j["verdict"] = e.what();
+  }
+  if (o.json) {
+    std::printf("%s\n", j.dump(1).c_str());
+  } else {
+    std::printf("file        %s\nformat      %s%s\n", o.input.c_str(), src.format_name(),
+                src.weights_file() ? fmt::format(" (version {})", src.weights_file()->version()).c_str() : "");
+    if (j.contains("top_level")) {
+      std::printf("top level  ");
+      for (const auto& s : j["top_level"]) std::printf(" [%s]", s.get<std::string>().c_str());
+      std::printf("\n");
+    }
+    if (j.contains("state_dict_config"))
+      std::printf("config      %s (%s)\n", describe(j["state_dict_config"].get<StateDictConfig>()).c_str(),
+                  j["config_source"].get<std::string>().c_str());
+    std::printf("tensors     %zu, %lld parameters (%.1f M), %.1f MB\n", src.tensors().size(),
+                static_cast<long long>(params), params / 1e6, bytes / 1e6);
+    std::printf("dtypes     ");
+    for (const auto& [name, n] : dtypes) std::printf(" %s: %lld", name.c_str(), static_cast<long long>(n));
+    std::printf("\ngroups\n");
+    for (const auto& [name, g] : groups)
+      std::printf("  %-12s %4lld tensors %12lld elements\n", name.c_str(), static_cast<long long>(g.first),
+                  static_cast<long long>(g.second));
+    std::printf("layout      %s%s\n", valid ? "" : "MISMATCH: ", j["verdict"].get<std::string>().c_str());
+  }
+  return (o.strict && !valid) ? 1 : 0;
+}
+
+const bool registered = treemesh::cli::add_command(
+    "inspect-model", "Show what a weights file (.pt or .tmw) holds and check it against the reference layout",
+    [](CLI::App& sub) {
+      auto o = std::make_shared<Options>();
+      sub.add_option("file", o->input, "Checkpoint (.pt) or treemesh weights (.tmw)")->required()->check(CLI::ExistingFile);
+      sub.add_flag("--json", o->json, "Print JSON instead of text");
+      sub.add_flag("--strict", o->strict, "Exit with status 1 if the layout does not match");
+      return [o] { return run(*o); };
+    });
+
+}  // namespace

@@ -1,0 +1,69 @@
+#pragma once
+// One loading API over both weights formats: a PyTorch checkpoint (.pt, read by
+// TorchCheckpoint, state dict under 'model') or a treemesh weights file (.tmw), chosen by the
+// file's first bytes. Tensors are read one at a time straight into caller memory (optionally
+// converted between float32 / bfloat16 / float16), so loading never holds two copies.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "treemesh/model/dtype.hpp"
+#include "treemesh/model/state_dict_layout.hpp"
+
+namespace treemesh {
+
+class TorchCheckpoint;
+class WeightsFile;
+
+enum class WeightsFormat { Torch, Tmw };
+
+struct SourceTensor {
+  std::string name;
+  DType dtype = DType::Float32;  // as stored
+  std::vector<int64_t> shape;
+  int64_t numel() const { return shape_numel(shape); }
+  size_t bytes() const { return static_cast<size_t>(numel()) * static_cast<size_t>(dtype_size(dtype)); }
+};
+
+class WeightsSource {
+ public:
+  // Opens PATH as .tmw (magic "TMW1") or as a PyTorch zip checkpoint ("PK"); throws Error
+  // otherwise. [O(table / pickle)]
+  static WeightsSource open(const std::string& path);
+
+  WeightsFormat format() const;
+  const char* format_name() const;  // "pytorch-zip" or "treemesh-tmw"
+  const std::string& path() const;
+  const std::vector<SourceTensor>& tensors() const;  // in file order
+  const SourceTensor* find(const std::string& name) const;  // nullptr if absent [O(1)]
+  std::vector<NamedShape> named_shapes() const;  // for check_state_dict / inference [O(keys)]
+
+  // .tmw: the stored JSON config; .pt: {} (a .pt carries no config).
+  const nlohmann::json& config() const;
+  // The sizes: .tmw: config["state_dict_config"] when present, else inferred from shapes;
+  // .pt: inferred from shapes. Throws Error if they cannot be inferred. [O(keys)]
+  StateDictConfig state_dict_config() const;
+
+  // Copies tensor t in its stored dtype into dst (bytes == t.bytes()). [O(bytes)]
+  void read(const SourceTensor& t, void* dst, size_t bytes) const;
+  // Copies tensor t converted to `to` into dst (bytes == numel * dtype_size(to)); only
+  // floating dtypes convert. Uses one temporary of the tensor's size when converting. [O(bytes)]
+  void read_as(const SourceTensor& t, DType to, void* dst, size_t bytes) const;
+
+  const TorchCheckpoint* torch_checkpoint() const;  // nullptr unless format() == Torch
+  const WeightsFile* weights_file() const;          // nullptr unless format() == Tmw
+
+  WeightsSource(WeightsSource&&) noexcept;
+  WeightsSource& operator=(WeightsSource&&) noexcept;
+  ~WeightsSource();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  WeightsSource();
+};
+
+}  // namespace treemesh

@@ -1,0 +1,303 @@
+// .tmw writer (streaming temp file + fsync + rename) and reader (pread into caller memory).
+#include "treemesh/model/weights_file.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <cerrno>
+#include <cstring>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "treemesh/error.hpp"
+
+namespace treemesh {
+namespace {
+
+constexpr char kMagic[8] = {'T', 'M', 'W', '1', '\r', '\n', '\x1a', '\n'};
+constexpr uint64_t kAlign = 64;
+constexpr uint64_t kMaxMetaBytes = uint64_t{64} << 20;  // config + table cap
+constexpr uint32_t kMaxTensors = 1u << 20;
+
+uint64_t align_up(uint64_t x) { return (x + kAlign - 1) / kAlign * kAlign; }
+uint32_t crc_of(const void* p, size_t n, uint32_t seed = 0) {
+  uLong c = seed;
+  auto* b = static_cast<const Bytef*>(p);
+  while (n > 0) {  // zlib takes uInt lengths
+    const size_t chunk = std::min<size_t>(n, 1u << 30);
+    c = crc32(c, b, static_cast<uInt>(chunk));
+    b += chunk;
+    n -= chunk;
+  }
+  return static_cast<uint32_t>(c);
+}
+
+void put(std::string& s, uint64_t v, int bytes) {
+  for (int k = 0; k < bytes; ++k) s += static_cast<char>((v >> (8 * k)) & 0xff);
+}
+uint64_t get(const unsigned char* p, int bytes) {
+  uint64_t v = 0;
+  for (int k = bytes - 1; k >= 0; --k) v = (v << 8) | p[k];
+  return v;
+}
+
+std::string encode_table(const std::vector<WeightsTensor>& ts) {
+  std::string t;
+  for (const auto& w : ts) {
+    put(t, w.name.size(), 4);
+    t += w.name;
+    put(t, static_cast<uint64_t>(w.dtype), 1);
+    put(t, w.shape.size(), 1);
+    put(t, 0, 2);
+    for (int64_t d : w.shape) put(t, static_cast<uint64_t>(d), 8);
+    put(t, w.offset, 8);
+    put(t, w.bytes, 8);
+    put(t, w.crc32, 4);
+  }
+  return t;
+}
+
+std::string encode_header(uint32_t count, uint64_t json_bytes, uint64_t table_bytes,
+                          uint64_t data_offset, uint64_t file_size, uint32_t meta_crc) {
+  std::string h(kMagic, 8);
+  put(h, kWeightsFormatVersion, 4);
+  put(h, count, 4);
+  put(h, json_bytes, 8);
+  put(h, table_bytes, 8);
+  put(h, data_offset, 8);
+  put(h, file_size, 8);
+  put(h, meta_crc, 4);
+  put(h, 0, 8);
+  put(h, crc_of(h.data(), h.size()), 4);
+  return h;
+}
+
+bool pread_all(int fd, uint64_t offset, void* dst, size_t n) {
+  auto* p = static_cast<unsigned char*>(dst);
+  while (n > 0) {
+    ssize_t got = ::pread(fd, p, std::min<size_t>(n, size_t{1} << 30), static_cast<off_t>(offset));
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return false;
+    p += got;
+    offset += static_cast<uint64_t>(got);
+    n -= static_cast<size_t>(got);
+  }
+  return true;
+}
+
+}  // namespace
+
+bool is_weights_file(const std::string& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  char m[8];
+  const bool ok = pread_all(fd, 0, m, 8) && std::memcmp(m, kMagic, 8) == 0;
+  ::close(fd);
+  return ok;
+}
+
+// ---- writer ----
+
+WeightsWriter::WeightsWriter(const std::string& path, const nlohmann::json& config,
+                             std::vector<WeightsTensor> tensors)
+    : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())), tensors_(std::move(tensors)) {
+  config_ = config.dump();
+  std::unordered_set<std::string> names;
+  uint64_t offset = 0;
+  for (auto& t : tensors_) {
+    if (!names.insert(t.name).second) fail("{}: duplicate tensor name '{}'", path_, t.name);
+    if (t.shape.size() > 255) fail("{}: tensor '{}' has {} dimensions", path_, t.name, t.shape.size());
+    t.offset = offset;
+    t.bytes = static_cast<uint64_t>(shape_numel(t.shape)) * static_cast<uint64_t>(dtype_size(t.dtype));
+    t.crc32 = 0;
+    offset = align_up(offset + t.bytes);
+  }
+  table_bytes_ = encode_table(tensors_).size();
+  data_offset_ = align_up(64 + config_.size() + table_bytes_);
+  file_size_ = data_offset_ + offset;
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) fail("{}: cannot create: {}", tmp_, std::strerror(errno));
+}
+
+void WeightsWriter::pwrite_all(uint64_t offset, const void* data, size_t n) {
+  auto* p = static_cast<const unsigned char*>(data);
+  while (n > 0) {
+    ssize_t put_n = ::pwrite(fd_, p, std::min<size_t>(n, size_t{1} << 30), static_cast<off_t>(offset));
+    if (put_n < 0 && errno == EINTR) continue;
+    if (put_n <= 0) fail("{}: write failed: {}", tmp_, std::strerror(errno));
+    p += put_n;
+    offset += static_cast<uint64_t>(put_n);
+    n -= static_cast<size_t>(put_n);
+  }
+}
+
+void WeightsWriter::write_next(const void* data, size_t bytes) {
+  if (finished_ || next_ >= tensors_.size()) fail("{}: write_next past the last tensor", path_);
+  WeightsTensor& t = tensors_[next_];
+  if (bytes != t.bytes)
+    fail("{}: tensor '{}' ({} x {}) is {} bytes, got {}", path_, t.name, shape_string(t.shape),
+         dtype_name(t.dtype), t.bytes, bytes);
+  pwrite_all(data_offset_ + t.offset, data, bytes);
+  t.crc32 = crc_of(data, bytes);
+  ++next_;
+}
+
+void WeightsWriter::finish() {
+  if (finished_) return;
+  if (next_ != tensors_.size())
+    fail("{}: finish() after {} of {} tensors", path_, next_, tensors_.size());
+  const std::string table = encode_table(tensors_);
+  const uint32_t meta_crc = crc_of(table.data(), table.size(), crc_of(config_.data(), config_.size()));
+  std::string head = encode_header(static_cast<uint32_t>(tensors_.size()), config_.size(),
+                                   table.size(), data_offset_, file_size_, meta_crc);
+  head += config_;
+  head += table;
+  pwrite_all(0, head.data(), head.size());
+  if (::ftruncate(fd_, static_cast<off_t>(file_size_)) != 0)  // tail padding of the last tensor
+    fail("{}: cannot set size: {}", tmp_, std::strerror(errno));
+  if (::fsync(fd_) != 0) fail("{}: fsync failed: {}", tmp_, std::strerror(errno));
+  ::close(fd_);
+  fd_ = -1;
+  if (::rename(tmp_.c_str(), path_.c_str()) != 0)
+    fail("{}: cannot rename {} into place: {}", path_, tmp_, std::strerror(errno));
+  finished_ = true;
+}
+
+WeightsWriter::~WeightsWriter() {
+  if (fd_ >= 0) ::close(fd_);
+  if (!finished_) ::unlink(tmp_.c_str());
+}
+
+// ---- reader ----
+
+struct WeightsFile::Impl {
+  std::string path;
+  int fd = -1;
+  uint32_t version = 0;
+  uint64_t file_size = 0, data_offset = 0;
+  nlohmann::json config;
+  std::vector<WeightsTensor> tensors;
+  std::unordered_map<std::string, size_t> by_name;
+  ~Impl() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+WeightsFile::WeightsFile() = default;
+WeightsFile::WeightsFile(WeightsFile&&) noexcept = default;
+WeightsFile& WeightsFile::operator=(WeightsFile&&) noexcept = default;
+WeightsFile::~WeightsFile() = default;
+
+WeightsFile WeightsFile::open(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  impl->fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (impl->fd < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+  struct stat st {};
+  if (::fstat(impl->fd, &st) != 0 || !S_ISREG(st.st_mode)) fail("{}: not a regular file", path);
+  const uint64_t size = static_cast<uint64_t>(st.st_size);
+  unsigned char h[64];
+  if (size < 8 || !pread_all(impl->fd, 0, h, 8) || std::memcmp(h, kMagic, 8) != 0)
+    fail("{}: not a treemesh weights file (bad magic)", path);
+  if (size < 64 || !pread_all(impl->fd, 0, h, 64)) fail("{}: truncated: header needs 64 bytes, file has {}", path, size);
+  impl->version = static_cast<uint32_t>(get(h + 8, 4));
+  if (impl->version != kWeightsFormatVersion)
+    fail("{}: format version {} is not supported (this build reads version {})", path, impl->version,
+         kWeightsFormatVersion);
+  if (crc_of(h, 60) != get(h + 60, 4)) fail("{}: header checksum mismatch (corrupt header)", path);
+  const uint64_t count = get(h + 12, 4), json_bytes = get(h + 16, 8), table_bytes = get(h + 24, 8);
+  impl->data_offset = get(h + 32, 8);
+  impl->file_size = get(h + 40, 8);
+  if (impl->file_size != size)
+    fail("{}: truncated or padded: header says {} bytes, file has {}", path, impl->file_size, size);
+  if (count > kMaxTensors || json_bytes > kMaxMetaBytes || table_bytes > kMaxMetaBytes ||
+      64 + json_bytes + table_bytes > impl->data_offset || impl->data_offset > size || impl->data_offset % kAlign)
+    fail("{}: corrupt header (config {} bytes, table {} bytes, data at {})", path, json_bytes, table_bytes,
+         impl->data_offset);
+  std::string meta(static_cast<size_t>(json_bytes + table_bytes), '\0');
+  if (!pread_all(impl->fd, 64, meta.data(), meta.size())) fail("{}: cannot read config and table", path);
+  if (crc_of(meta.data(), meta.size()) != get(h + 48, 4))
+    fail("{}: config/table checksum mismatch (corrupt file)", path);
+  try {
+    impl->config = nlohmann::json::parse(meta.substr(0, static_cast<size_t>(json_bytes)));
+  } catch (const std::exception& e) {
+    fail("{}: config JSON does not parse: {}", path, e.what());
+  }
+  const auto* t = reinterpret_cast<const unsigned char*>(meta.data()) + json_bytes;
+  size_t pos = 0;
+  const size_t tlen = static_cast<size_t>(table_bytes);
+  auto need = [&](size_t n) {
+    if (tlen - pos < n) fail("{}: tensor table is truncated", path);
+  };
+  const uint64_t data_bytes = size - impl->data_offset;
+  for (uint64_t i = 0; i < count; ++i) {
+    WeightsTensor w;
+    need(4);
+    const size_t name_len = static_cast<size_t>(get(t + pos, 4));
+    pos += 4;
+    need(name_len);
+    w.name.assign(reinterpret_cast<const char*>(t + pos), name_len);
+    pos += name_len;
+    need(4);
+    const uint64_t dt = t[pos];
+    const size_t ndim = t[pos + 1];
+    pos += 4;
+    if (dt > static_cast<uint64_t>(DType::Bool)) fail("{}: tensor '{}' has unknown dtype code {}", path, w.name, dt);
+    w.dtype = static_cast<DType>(dt);
+    need(8 * ndim + 20);
+    for (size_t d = 0; d < ndim; ++d, pos += 8) w.shape.push_back(static_cast<int64_t>(get(t + pos, 8)));
+    w.offset = get(t + pos, 8);
+    w.bytes = get(t + pos + 8, 8);
+    w.crc32 = static_cast<uint32_t>(get(t + pos + 16, 4));
+    pos += 20;
+    int64_t numel;
+    try {
+      numel = shape_numel(w.shape);
+    } catch (const Error& e) {
+      fail("{}: tensor '{}': {}", path, w.name, e.what());
+    }
+    if (static_cast<uint64_t>(numel) > data_bytes ||
+        static_cast<uint64_t>(numel) * static_cast<uint64_t>(dtype_size(w.dtype)) != w.bytes)
+      fail("{}: tensor '{}' shape {} does not match its {} bytes", path, w.name, shape_string(w.shape), w.bytes);
+    if (w.offset > data_bytes || w.bytes > data_bytes - w.offset)
+      fail("{}: truncated: tensor '{}' ({} bytes at {}) runs past the end of the file", path, w.name, w.bytes,
+           impl->data_offset + w.offset);
+    if (!impl->by_name.emplace(w.name, impl->tensors.size()).second)
+      fail("{}: duplicate tensor name '{}'", path, w.name);
+    impl->tensors.push_back(std::move(w));
+  }
+  if (pos != tlen) fail("{}: tensor table has {} trailing bytes", path, tlen - pos);
+  WeightsFile f;
+  f.impl_ = std::move(impl);
+  return f;
+}
+
+const std::string& WeightsFile::path() const { return impl_->path; }
+uint32_t WeightsFile::version() const { return impl_->version; }
+const nlohmann::json& WeightsFile::config() const { return impl_->config; }
+const std::vector<WeightsTensor>& WeightsFile::tensors() const { return impl_->tensors; }
+uint64_t WeightsFile::file_size() const { return impl_->file_size; }
+
+const WeightsTensor* WeightsFile::find(const std::string& name) const {
+  auto it = impl_->by_name.find(name);
+  return it == impl_->by_name.end() ? nullptr : &impl_->tensors[it->second];
+}
+
+void WeightsFile::read_tensor(const WeightsTensor& t, void* dst, size_t bytes) const {
+  if (bytes != t.bytes)
+    fail("{}: tensor '{}' is {} bytes, destination has {}", impl_->path, t.name, t.bytes, bytes);
+  auto* p = static_cast<unsigned char*>(dst);
+  uint32_t c = 0;
+  for (size_t done = 0; done < bytes;) {  // read + checksum in cache-sized slices
+    const size_t chunk = std::min<size_t>(bytes - done, size_t{8} << 20);
+    if (!pread_all(impl_->fd, impl_->data_offset + t.offset + done, p + done, chunk))
+      fail("{}: read error in tensor '{}': {}", impl_->path, t.name, std::strerror(errno));
+    c = crc_of(p + done, chunk, c);
+    done += chunk;
+  }
+  if (c != t.crc32) fail("{}: checksum mismatch in tensor '{}' (corrupt data)", impl_->path, t.name);
+}
+
+}  // namespace treemesh

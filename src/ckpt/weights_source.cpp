@@ -1,0 +1,118 @@
+// WeightsSource: format detection and a common tensor list over TorchCheckpoint / WeightsFile.
+#include "treemesh/model/weights_source.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <optional>
+#include <unordered_map>
+
+#include "treemesh/error.hpp"
+#include "treemesh/model/torch_checkpoint.hpp"
+#include "treemesh/model/weights_file.hpp"
+
+namespace treemesh {
+
+struct WeightsSource::Impl {
+  std::string path;
+  std::optional<TorchCheckpoint> pt;
+  std::optional<WeightsFile> tmw;
+  std::vector<SourceTensor> tensors;
+  std::unordered_map<std::string, size_t> by_name;
+  nlohmann::json empty_config = nlohmann::json::object();
+};
+
+WeightsSource::WeightsSource() = default;
+WeightsSource::WeightsSource(WeightsSource&&) noexcept = default;
+WeightsSource& WeightsSource::operator=(WeightsSource&&) noexcept = default;
+WeightsSource::~WeightsSource() = default;
+
+WeightsSource WeightsSource::open(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  char head[4] = {0, 0, 0, 0};
+  {
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+    const ssize_t got = ::pread(fd, head, 4, 0);
+    ::close(fd);
+    if (got < 4) fail("{}: not a weights file (only {} bytes)", path, got < 0 ? 0 : got);
+  }
+  if (std::memcmp(head, "TMW1", 4) == 0) {
+    impl->tmw.emplace(WeightsFile::open(path));
+    for (const auto& t : impl->tmw->tensors()) impl->tensors.push_back({t.name, t.dtype, t.shape});
+  } else if (std::memcmp(head, "PK", 2) == 0) {
+    impl->pt.emplace(TorchCheckpoint::open(path, "model"));
+    for (const auto& t : impl->pt->tensors()) impl->tensors.push_back({t.name, t.dtype, t.shape});
+  } else {
+    fail("{}: not a weights file (neither a .tmw nor a PyTorch zip checkpoint)", path);
+  }
+  for (size_t i = 0; i < impl->tensors.size(); ++i) impl->by_name.emplace(impl->tensors[i].name, i);
+  WeightsSource s;
+  s.impl_ = std::move(impl);
+  return s;
+}
+
+WeightsFormat WeightsSource::format() const { return impl_->tmw ? WeightsFormat::Tmw : WeightsFormat::Torch; }
+const char* WeightsSource::format_name() const { return impl_->tmw ? "treemesh-tmw" : "pytorch-zip"; }
+const std::string& WeightsSource::path() const { return impl_->path; }
+const std::vector<SourceTensor>& WeightsSource::tensors() const { return impl_->tensors; }
+const TorchCheckpoint* WeightsSource::torch_checkpoint() const { return impl_->pt ? &*impl_->pt : nullptr; }
+const WeightsFile* WeightsSource::weights_file() const { return impl_->tmw ? &*impl_->tmw : nullptr; }
+const nlohmann::json& WeightsSource::config() const { return impl_->tmw ? impl_->tmw->config() : impl_->empty_config; }
+
+const SourceTensor* WeightsSource::find(const std::string& name) const {
+  auto it = impl_->by_name.find(name);
+  return it == impl_->by_name.end() ? nullptr : &impl_->tensors[it->second];
+}
+
+std::vector<NamedShape> WeightsSource::named_shapes() const {
+  std::vector<NamedShape> out;
+  for (const auto& t : impl_->tensors) out.push_back({t.name, t.shape, t.name == "pc_encoder.point_embed.basis"});
+  return out;
+}
+
+StateDictConfig WeightsSource::state_dict_config() const {
+  try {
+    if (impl_->tmw && config().contains("state_dict_config")) return config().at("state_dict_config").get<StateDictConfig>();
+  } catch (const nlohmann::json::exception& e) {
+    fail("{}: bad state_dict_config in the file's config: {}", impl_->path, e.what());
+  }
+  try {
+    return infer_state_dict_config(named_shapes());
+  } catch (const Error& e) {
+    fail("{}: {}", impl_->path, e.what());
+  }
+}
+
+void WeightsSource::read(const SourceTensor& t, void* dst, size_t bytes) const {
+  if (impl_->tmw) {
+    const WeightsTensor* w = impl_->tmw->find(t.name);
+    if (!w) fail("{}: no tensor '{}'", impl_->path, t.name);
+    impl_->tmw->read_tensor(*w, dst, bytes);
+  } else {
+    const TensorRecord* r = impl_->pt->find(t.name);
+    if (!r) fail("{}: no tensor '{}'", impl_->path, t.name);
+    impl_->pt->read_tensor(*r, dst, bytes);
+  }
+}
+
+void WeightsSource::read_as(const SourceTensor& t, DType to, void* dst, size_t bytes) const {
+  const size_t n = static_cast<size_t>(t.numel());
+  if (bytes != n * static_cast<size_t>(dtype_size(to)))
+    fail("{}: tensor '{}' as {} needs {} bytes, destination has {}", impl_->path, t.name, dtype_name(to),
+         n * static_cast<size_t>(dtype_size(to)), bytes);
+  if (to == t.dtype) {
+    read(t, dst, bytes);
+    return;
+  }
+  if (!dtype_is_floating(t.dtype) || !dtype_is_floating(to))
+    fail("{}: tensor '{}' is {}, cannot load it as {}", impl_->path, t.name, dtype_name(t.dtype), dtype_name(to));
+  std::vector<unsigned char> tmp(t.bytes());
+  read(t, tmp.data(), tmp.size());
+  convert_floats(t.dtype, tmp.data(), to, dst, n);
+}
+
+}  // namespace treemesh
