@@ -1,6 +1,7 @@
 #pragma once
 // Helpers for the checkpoint tests: fixture paths, expected.json, whole-file I/O, and a
 // minimal zip writer (stored entries, optional ZIP64 records) for hand-made hostile archives.
+#include <unistd.h>
 #include <zlib.h>
 
 #include <cstdint>
@@ -41,9 +42,15 @@ inline uint32_t crc(const void* p, size_t n) {
 
 // A scratch directory unique to the test binary run.
 inline std::string scratch(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("treemesh_ckpt_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  // tmpfs when there is one: some tests write hundreds of small files.
+  const std::filesystem::path base = std::filesystem::is_directory("/dev/shm") ? "/dev/shm"
+                                                                               : std::filesystem::temp_directory_path();
+  static const struct Dir {
+    std::filesystem::path path;
+    ~Dir() { std::filesystem::remove_all(path); }  // removed when the test process exits
+  } dir{base / ("treemesh_ckpt_test_" + std::to_string(::getpid()))};
+  std::filesystem::create_directories(dir.path);
+  return (dir.path / name).string();
 }
 
 inline void put16(std::string& s, uint32_t v) { s += char(v & 0xff); s += char((v >> 8) & 0xff); }

@@ -1,0 +1,148 @@
+// The reference layout (291 keys for the published sizes), the validator's report, config
+// inference from the Python-made fixture, and the convert-weights / inspect-model CLI.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "ckpt_test_util.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/model/state_dict_layout.hpp"
+#include "treemesh/model/weights_source.hpp"
+
+using namespace treemesh;
+using ckpt_test::fixture;
+
+namespace {
+// Runs the CLI; returns (exit status, stdout + stderr).
+std::pair<int, std::string> run_cli(const std::string& args) {
+  const std::string log = ckpt_test::scratch("cli.log");
+  const int rc = std::system((std::string(TREEMESH_CLI) + " " + args + " > " + log + " 2>&1").c_str());
+  return {WEXITSTATUS(rc), ckpt_test::slurp(log)};
+}
+}  // namespace
+
+TEST(CkptLayout, PublishedSizesGive291Keys) {
+  for (int bits : {7, 9}) {
+    const auto keys = expected_state_dict(reference_state_dict_config(bits));
+    EXPECT_EQ(keys.size(), 291u);
+    const int64_t params = parameter_count(reference_state_dict_config(bits));
+    EXPECT_GT(params, 415'000'000);  // "about 420 M parameters" (spec section 4)
+    EXPECT_LT(params, 425'000'000);
+  }
+  const auto keys = expected_state_dict(reference_state_dict_config(7));
+  auto shape_of = [&](const std::string& k) {
+    for (const auto& e : keys)
+      if (e.name == k) return e.shape;
+    ADD_FAILURE() << "no key " << k;
+    return std::vector<int64_t>{};
+  };
+  EXPECT_EQ(shape_of("decoder.layers.47.1.ff.2.weight"), (std::vector<int64_t>{1024, 4096}));
+  EXPECT_EQ(shape_of("decoder.layers.46.1.to_out.weight"), (std::vector<int64_t>{1024, 1024}));
+  EXPECT_EQ(shape_of("head_coord1.4.weight"), (std::vector<int64_t>{130, 1024}));
+  EXPECT_EQ(shape_of("head_coord3.0.weight"), (std::vector<int64_t>{1024, 3072}));
+  EXPECT_EQ(shape_of("pc_encoder.Q"), (std::vector<int64_t>{2048, 512}));
+  EXPECT_EQ(shape_of("pc_encoder.cross_attend_blocks.1.fn.net.0.weight"), (std::vector<int64_t>{4096, 512}));
+  EXPECT_EQ(shape_of("pc_encoder.cross_attend_blocks.0.fn.to_kv.weight"), (std::vector<int64_t>{1024, 512}));
+  EXPECT_EQ(shape_of("pc_adapter.weight"), (std::vector<int64_t>{1024, 64}));
+  EXPECT_EQ(shape_of("fc_edges.weight"), (std::vector<int64_t>{1024, 1024}));
+  EXPECT_EQ(shape_of("sos_emb_2"), (std::vector<int64_t>{512}));
+}
+
+TEST(CkptLayout, FixtureKeysAreExactlyTheLayoutAndConfigIsInferred) {
+  // The Python fixture was made from the spec independently of this C++ list.
+  WeightsSource src = WeightsSource::open(fixture("tiny_fp32.pt"));
+  const StateDictConfig cfg = src.state_dict_config();
+  EXPECT_EQ(cfg.dim, 32);
+  EXPECT_EQ(cfg.depth, 2);
+  EXPECT_EQ(cfg.heads, 1);
+  EXPECT_EQ(cfg.point_dim, 16);
+  EXPECT_EQ(cfg.num_latents, 16);
+  EXPECT_EQ(cfg.latent_dim, 64);
+  EXPECT_EQ(cfg.quant_bits, 3);
+  const LayoutCheck check = check_state_dict(src.named_shapes(), expected_state_dict(cfg));
+  EXPECT_TRUE(check.ok()) << check.message();
+  // Same order as PyTorch's state_dict().
+  const auto expected = expected_state_dict(cfg);
+  ASSERT_EQ(expected.size(), src.tensors().size());
+  for (size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(expected[i].name, src.tensors()[i].name);
+  EXPECT_NO_THROW(require_state_dict(src.named_shapes(), cfg, "tiny"));
+  // JSON round trip.
+  EXPECT_EQ(nlohmann::json(cfg).get<StateDictConfig>(), cfg);
+}
+
+TEST(CkptLayout, ReportNamesEveryMissingUnexpectedAndWrongKey) {
+  StateDictConfig cfg = reference_state_dict_config(7);
+  std::vector<NamedShape> actual = expected_state_dict(cfg);
+  actual.erase(actual.begin() + 5);  // drop one key
+  const std::string missing = expected_state_dict(cfg)[5].name;
+  actual.push_back({"module.extra", {3}});
+  for (auto& a : actual)
+    if (a.name == "coord2_emb.weight") a.shape = {512, 1024};
+  const LayoutCheck r = check_state_dict(actual, expected_state_dict(cfg));
+  EXPECT_EQ(r.missing, std::vector<std::string>{missing});
+  EXPECT_EQ(r.unexpected, std::vector<std::string>{"module.extra"});
+  ASSERT_EQ(r.wrong_shape.size(), 1u);
+  EXPECT_EQ(r.message(), "1 missing (" + missing + "); 1 unexpected (module.extra); 1 wrong shape "
+                         "(coord2_emb.weight: expected [128, 1024] got [512, 1024])");
+  try {
+    require_state_dict(actual, cfg, "x.pt");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("x.pt: state dict does not match D=1024 depth=24 heads=16", 0), 0u) << e.what();
+  }
+  // A 9-bit layout checked against 7-bit sizes: exactly the head/embedding keys differ.
+  const LayoutCheck q = check_state_dict(expected_state_dict(reference_state_dict_config(9)), expected_state_dict(cfg));
+  EXPECT_TRUE(q.missing.empty());
+  EXPECT_EQ(q.wrong_shape.size(), 8u);  // head_coord{1,2,3}.4.{weight,bias}, coord{1,2}_emb.weight
+}
+
+TEST(CkptLayout, InferenceRefusesWhatItCannotRead) {
+  std::vector<NamedShape> keys = expected_state_dict(reference_state_dict_config(9));
+  EXPECT_EQ(infer_state_dict_config(keys), reference_state_dict_config(9));
+  auto without = [&](const std::string& name) {
+    std::vector<NamedShape> k;
+    for (const auto& e : keys)
+      if (e.name != name) k.push_back(e);
+    return k;
+  };
+  EXPECT_THROW(infer_state_dict_config(without("sos_emb")), Error);
+  EXPECT_THROW(infer_state_dict_config(without("head_coord1.4.weight")), Error);
+  std::vector<NamedShape> odd = keys;
+  for (auto& e : odd)
+    if (e.name == "head_coord1.4.weight") e.shape = {100, 1024};
+  EXPECT_THROW(infer_state_dict_config(odd), Error);
+}
+
+TEST(CkptCli, ConvertAndInspect) {
+  const std::string out = ckpt_test::scratch("cli.tmw");
+  auto [rc, log] = run_cli("convert-weights " + fixture("tiny_fp32.pt") + " -o " + out + " --dtype bf16");
+  ASSERT_EQ(rc, 0) << log;
+  EXPECT_NE(log.find("71/71 tensors"), std::string::npos) << log;
+  WeightsSource tmw = WeightsSource::open(out);
+  EXPECT_EQ(tmw.tensors().front().dtype, DType::BFloat16);
+  EXPECT_EQ(tmw.config().at("state_dict_config").at("dim"), 32);
+  auto [rc2, js] = run_cli("inspect-model --json " + out);
+  ASSERT_EQ(rc2, 0) << js;
+  const auto j = nlohmann::json::parse(js);
+  EXPECT_EQ(j.at("valid"), true);
+  EXPECT_EQ(j.at("parameters"), 55082);  // all elements but the 3 x 24 basis buffer
+  EXPECT_EQ(j.at("dtypes").at("bfloat16"), 55154);
+  EXPECT_EQ(j.at("groups").at("decoder").at("tensors"), 21);
+  auto [rc3, text] = run_cli("inspect-model " + fixture("tiny_fp32.pt"));
+  EXPECT_EQ(rc3, 0);
+  EXPECT_NE(text.find("D=32 depth=2 heads=1 C=16 latents=16x64 q=3 (inferred from shapes)"), std::string::npos) << text;
+  EXPECT_NE(text.find("step: int 1234"), std::string::npos) << text;
+  // Failures: one line, exit 1, no output file left behind.
+  const std::string none = ckpt_test::scratch("none.tmw");
+  auto [rc4, err] = run_cli("convert-weights " + fixture("evil_os_system.pt") + " -o " + none);
+  EXPECT_EQ(rc4, 1);
+  EXPECT_NE(err.find("treemesh: error: "), std::string::npos);
+  EXPECT_NE(err.find("refused global posix.system"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(none));
+  auto [rc5, err5] = run_cli("convert-weights " + fixture("views.pt") + " -o " + none);
+  EXPECT_EQ(rc5, 1);
+  EXPECT_NE(err5.find("cannot infer the model config: no 'sos_emb'"), std::string::npos) << err5;
+  auto [rc6, err6] = run_cli("inspect-model --strict " + fixture("views.pt"));
+  EXPECT_EQ(rc6, 1);
+}
