@@ -22,7 +22,7 @@ struct BenchArgs {
   std::string preset = "paper-7bit";
   int64_t prefix = 2048, window = 16;
   std::string at = "100,10000";
-  bool bf16 = false, json = false;
+  bool bf16 = false, json = false, torch_gemv = false;
   std::string device = "cpu";
 };
 
@@ -63,6 +63,7 @@ int64_t step_weight_bytes(TreeMeshGPTImpl& m) {
 int run_bench(const BenchArgs& a) {
   init_torch_threads();
   torch::NoGradGuard ng;
+  if (a.torch_gemv) set_fast_gemv(false);
   auto dev = parse_device(a.device);
   std::vector<int64_t> starts;
   {
@@ -102,6 +103,7 @@ int run_bench(const BenchArgs& a) {
   out["dtype"] = a.bf16 ? "bf16" : "fp32";
   out["device"] = a.device;
   out["threads"] = at::get_num_threads();
+  out["gemv"] = fast_gemv_enabled() ? "treemesh-avx512" : "torch";
   out["prefix"] = P;
   out["parameters"] = parameter_count(cfg);
   out["step_weight_bytes"] = weight_bytes;
@@ -140,8 +142,9 @@ int run_bench(const BenchArgs& a) {
   if (a.json) {
     std::printf("%s\n", out.dump(2).c_str());
   } else {
-    std::printf("bench decode: %s %s on %s, %d threads, prefix %lld (prefill %.1f s)\n", a.preset.c_str(),
-                a.bf16 ? "bf16" : "fp32", a.device.c_str(), at::get_num_threads(), (long long)P, prefill_s);
+    std::printf("bench decode: %s %s on %s, %d threads, %s GEMV, prefix %lld (prefill %.1f s)\n", a.preset.c_str(),
+                a.bf16 ? "bf16" : "fp32", a.device.c_str(), at::get_num_threads(),
+                fast_gemv_enabled() ? "treemesh AVX-512" : "torch", (long long)P, prefill_s);
     std::printf("memory bandwidth: copy %.1f GB/s, triad %.1f GB/s; weights read per step %.1f MB\n", copy_bw / 1e9,
                 triad_bw / 1e9, double(weight_bytes) / 1e6);
     for (auto& w : out["windows"])
@@ -162,6 +165,7 @@ const bool registered = add_command("bench decode", "decode tokens/s after a 204
   sub.add_option("--at", a->at, "comma-separated step indices where windows start")->capture_default_str();
   sub.add_flag("--bf16", a->bf16, "bf16 weights and KV cache");
   sub.add_flag("--json", a->json, "print JSON");
+  sub.add_flag("--torch-gemv", a->torch_gemv, "use torch::linear for the decode GEMVs (comparison)");
   sub.add_option("--device", a->device, "cpu or cuda[:N]")->capture_default_str();
   return [a] { return run_bench(*a); };
 });

@@ -5,7 +5,10 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/model/dtype.hpp"
-#include "treemesh/model/torch_checkpoint.hpp"
+#include "treemesh/model/state_dict_layout.hpp"
+#include "treemesh/model/weights_file.hpp"
+#include "treemesh/model/weights_source.hpp"
+#include "treemesh/version.hpp"
 
 namespace treemesh {
 
@@ -14,16 +17,6 @@ namespace {
 const std::vector<int64_t>* find_shape(const std::map<std::string, std::vector<int64_t>>& m, const std::string& k) {
   auto it = m.find(k);
   return it == m.end() ? nullptr : &it->second;
-}
-
-torch::Dtype torch_dtype(DType d) {
-  switch (d) {
-    case DType::Float32: return torch::kFloat;
-    case DType::Float16: return torch::kHalf;
-    case DType::BFloat16: return torch::kBFloat16;
-    case DType::Float64: return torch::kDouble;
-    default: fail("weights: tensor dtype {} is not a floating type", dtype_name(d));
-  }
 }
 
 }  // namespace
@@ -93,43 +86,87 @@ void check_layout(const KeyShapes& file, const KeyShapes& model, const std::stri
   throw Error(msg);
 }
 
-static LoadedModel load_torch_checkpoint(const std::string& path, const LoadOptions& opt) {
-  auto ck = TorchCheckpoint::open(path, "model");
+namespace {
+
+DType file_dtype(torch::Dtype t) {
+  if (t == torch::kFloat) return DType::Float32;
+  if (t == torch::kBFloat16) return DType::BFloat16;
+  if (t == torch::kHalf) return DType::Float16;
+  fail("weights: cannot store dtype {}", c10::toString(t));
+}
+
+// The config of a weights source: a .tmw written by treemesh carries "model_config"
+// (exact, heads included); otherwise it is inferred from the shapes.
+ModelConfig source_config(const WeightsSource& src) {
+  if (src.config().contains("model_config")) return config_from_json(src.config().at("model_config").dump(), src.path());
   KeyShapes shapes;
-  for (auto& t : ck.tensors()) shapes.emplace_back(t.name, t.shape);
+  for (auto& t : src.tensors()) shapes.emplace_back(t.name, t.shape);
+  return infer_config(shapes, src.path());
+}
+
+}  // namespace
+
+LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
+  if (opt.dtype != torch::kFloat && opt.dtype != torch::kBFloat16)
+    fail("{}: weights can be loaded as float32 or bfloat16 only", path);
+  auto src = WeightsSource::open(path);
   LoadedModel out;
-  out.format = "torch";
-  out.config = infer_config(shapes, path);
-  if (opt.expect && !(config_to_json(*opt.expect) == config_to_json(out.config)))
+  out.format = src.format() == WeightsFormat::Tmw ? "tmw" : "torch";
+  out.file_config = src.config();
+  out.config = source_config(src);
+  if (opt.expect && !(*opt.expect == out.config))
     fail("{}: model config {} does not match the expected {}", path, config_to_json(out.config),
          config_to_json(*opt.expect));
+  KeyShapes shapes;
+  for (auto& t : src.tensors()) shapes.emplace_back(t.name, t.shape);
   torch::NoGradGuard no_grad;
   out.model = TreeMeshGPT(out.config);
   check_layout(shapes, layout_of(*out.model), path);
   out.model->to_dtype(opt.dtype);
   std::map<std::string, torch::Tensor> dst;
   for (auto& [k, t] : model_state(*out.model)) dst[k] = t;
-  for (auto& rec : ck.tensors()) {
+  for (auto& rec : src.tensors()) {
     torch::Tensor& p = dst.at(rec.name);
-    auto src_type = torch_dtype(rec.dtype);
-    // one tensor at a time: read into the parameter when types agree, else via a temporary
-    if (src_type == p.scalar_type() && p.is_contiguous()) {
-      ck.read_tensor(rec, p.data_ptr(), size_t(p.numel()) * p.element_size());
-    } else {
-      auto tmp = torch::empty(rec.shape, torch::TensorOptions().dtype(src_type));
-      ck.read_tensor(rec, tmp.data_ptr(), size_t(tmp.numel()) * tmp.element_size());
-      p.copy_(tmp);
-    }
+    if (!dtype_is_floating(rec.dtype)) fail("{}: tensor {} has non-floating dtype {}", path, rec.name, dtype_name(rec.dtype));
+    // one tensor at a time, converted while copying straight into the parameter
+    src.read_as(rec, file_dtype(p.scalar_type()), p.data_ptr(), size_t(p.numel()) * p.element_size());
   }
   if (opt.device != torch::Device(torch::kCPU)) out.model->to(opt.device);
   out.model->eval();
   return out;
 }
 
-LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
-  if (opt.dtype != torch::kFloat && opt.dtype != torch::kBFloat16)
-    fail("{}: weights can be loaded as float32 or bfloat16 only", path);
-  return load_torch_checkpoint(path, opt);
+void save_model(TreeMeshGPTImpl& model, const std::string& path, const nlohmann::json& extra) {
+  torch::NoGradGuard no_grad;
+  const ModelConfig& c = model.config();
+  nlohmann::json config = extra.is_object() ? extra : nlohmann::json::object();
+  config["format"] = "treemesh-weights";
+  config["treemesh_version"] = kVersion;
+  config["model_config"] = nlohmann::json::parse(config_to_json(c));
+  StateDictConfig sd;
+  sd.dim = c.width;
+  sd.depth = c.depth;
+  sd.heads = c.heads;
+  sd.point_dim = c.point_width;
+  sd.num_latents = c.latent_queries;
+  sd.latent_dim = c.latent_dim;
+  sd.quant_bits = c.quant_bits;
+  config["state_dict_config"] = sd;
+  auto state = model_state(model);
+  std::vector<WeightsTensor> table;
+  for (auto& [k, t] : state) {
+    WeightsTensor w;
+    w.name = k;
+    w.dtype = file_dtype(t.scalar_type());
+    w.shape = t.sizes().vec();
+    table.push_back(w);
+  }
+  WeightsWriter out(path, config, table);
+  for (auto& [k, t] : state) {
+    auto host = t.detach().to(torch::kCPU).contiguous();
+    out.write_next(host.data_ptr(), size_t(host.numel()) * host.element_size());
+  }
+  out.finish();
 }
 
 LoadedModel load_model_spec(const std::string& spec, const LoadOptions& opt) {

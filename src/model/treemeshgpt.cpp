@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "treemesh/error.hpp"
+#include "treemesh/model/gemv.hpp"
 
 namespace treemesh {
 
@@ -215,6 +216,42 @@ void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
   cache.length = P;
 }
 
+namespace {
+bool g_fast_gemv = std::getenv("TREEMESH_TORCH_GEMV") == nullptr;
+
+void split_rows(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+  at::parallel_for(0, rows, 16, [&](int64_t b, int64_t e) { body(ctx, b, e); });
+}
+}  // namespace
+
+void set_fast_gemv(bool on) { g_fast_gemv = on; }
+bool fast_gemv_enabled() { return g_fast_gemv; }
+
+torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x) {
+  const auto& W = lin->weight;
+  const int64_t out = W.size(0), in = W.size(1);
+  const bool has_bias = lin->bias.defined() && lin->bias.numel() > 0;
+  if (g_fast_gemv && x.device().is_cpu() && x.numel() == in && W.is_contiguous() && x.is_contiguous() &&
+      x.scalar_type() == W.scalar_type() && !torch::GradMode::is_enabled()) {
+    auto shape = x.sizes().vec();
+    shape.back() = out;
+    if (W.scalar_type() == torch::kBFloat16 && gemv_available_bf16()) {
+      auto y = torch::empty(shape, x.options());
+      gemv_bf16(reinterpret_cast<const uint16_t*>(W.data_ptr()), reinterpret_cast<const uint16_t*>(x.data_ptr()),
+                has_bias ? reinterpret_cast<const uint16_t*>(lin->bias.data_ptr()) : nullptr,
+                reinterpret_cast<uint16_t*>(y.data_ptr()), out, in, split_rows);
+      return y;
+    }
+    if (W.scalar_type() == torch::kFloat && gemv_available_fp32()) {
+      auto y = torch::empty(shape, x.options());
+      gemv_fp32(W.data_ptr<float>(), x.data_ptr<float>(), has_bias ? lin->bias.data_ptr<float>() : nullptr,
+                y.data_ptr<float>(), out, in, split_rows);
+      return y;
+    }
+  }
+  return lin->forward(x);
+}
+
 torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int64_t slot) {
   if (slot < cache.prefix_len || slot >= cache.capacity)
     fail("KV cache step: slot {} outside [{}, {})", slot, cache.prefix_len, cache.capacity);
@@ -225,9 +262,9 @@ torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int6
   for (size_t l = 0; l < attn_layers.size(); ++l) {
     auto& a = attn_layers[l]->attn;
     auto h = attn_layers[l]->norms->norm->forward(x);
-    auto q = a->to_q->forward(h).view({1, heads, 1, head_dim});
-    auto k = a->to_k->forward(h).view({1, heads, 1, head_dim});
-    auto v = a->to_v->forward(h).view({1, heads, 1, head_dim});
+    auto q = decode_linear(a->to_q, h).view({1, heads, 1, head_dim});
+    auto k = decode_linear(a->to_k, h).view({1, heads, 1, head_dim});
+    auto v = decode_linear(a->to_v, h).view({1, heads, 1, head_dim});
     cache.k[l].narrow(2, slot, 1).copy_(k);
     cache.v[l].narrow(2, slot, 1).copy_(v);
     auto keys = cache.k[l].narrow(2, 0, slot + 1);    // [1, H, slot+1, h] view, no copy
@@ -235,9 +272,10 @@ torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int6
     auto scores = torch::matmul(q, keys.transpose(-1, -2)).to(torch::kFloat) * scale;
     auto attn = torch::softmax(scores, -1).to(values.scalar_type());
     auto out = torch::matmul(attn, values).reshape({1, 1, heads * head_dim});
-    x = x + a->to_out->forward(out);
+    x = x + decode_linear(a->to_out, out);
     auto& f = ff_layers[l];
-    x = x + f->fn->ff->forward(f->norms->norm->forward(x));
+    auto& ff = f->fn->ff;
+    x = x + decode_linear(ff->out, glu_gelu(decode_linear(ff->glu->proj, f->norms->norm->forward(x))));
   }
   cache.length = slot + 1;
   return final_norm->forward(x);

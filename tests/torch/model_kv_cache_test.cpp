@@ -64,3 +64,29 @@ TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {
 
 }  // namespace
 }  // namespace treemesh
+
+namespace treemesh {
+namespace {
+
+TEST(ModelGemv, DecodeLinearMatchesTorchLinear) {
+  torch::NoGradGuard ng;
+  torch::manual_seed(4);
+  for (auto [in, out] : {std::pair<int64_t, int64_t>{1024, 130}, {51, 7}, {96, 33}}) {
+    torch::nn::Linear lin(in, out);
+    auto x = torch::randn({1, 1, in});
+    auto want = lin->forward(x);
+    auto got = decode_linear(lin, x);
+    EXPECT_EQ(got.sizes(), want.sizes());
+    EXPECT_LT((got - want).abs().max().item<double>(), 1e-4) << in << "x" << out;
+    lin->to(torch::kBFloat16);
+    auto xb = x.to(torch::kBFloat16);
+    auto wantb = lin->forward(xb).to(torch::kFloat);
+    auto gotb = decode_linear(lin, xb).to(torch::kFloat);
+    EXPECT_EQ(gotb.scalar_type(), torch::kFloat);
+    // both accumulate in fp32 and round once to bf16: within a couple of bf16 ulps
+    EXPECT_LT((gotb - wantb).abs().max().item<double>(), 0.02 * (1.0 + wantb.abs().max().item<double>())) << in;
+  }
+}
+
+}  // namespace
+}  // namespace treemesh

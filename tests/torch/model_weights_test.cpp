@@ -73,3 +73,57 @@ TEST(ModelWeights, InferConfigFromShapes) {
 
 }  // namespace
 }  // namespace treemesh
+
+namespace treemesh {
+namespace {
+
+TEST(ModelWeights, TmwRoundTripKeepsWeightsAndExactConfig) {
+  auto cfg = model_preset("tiny");
+  cfg.heads = 4;          // not inferable from shapes: must come back from the stored config
+  cfg.head_dim = 16;
+  cfg.latent_queries = 16;
+  torch::manual_seed(9);
+  TreeMeshGPT m(cfg);
+  std::string path = ::testing::TempDir() + "/model_roundtrip.tmw";
+  save_model(*m, path, {{"step", 17}});
+  auto back = load_model(path);
+  EXPECT_EQ(back.format, "tmw");
+  EXPECT_EQ(back.config, cfg);
+  EXPECT_EQ(back.file_config["step"].get<int>(), 17);
+  auto a = model_state(*m), b = model_state(*back.model);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].first, b[i].first);
+    EXPECT_TRUE(torch::equal(a[i].second, b[i].second)) << a[i].first;
+  }
+  // bf16 file: half the size, loads as fp32 within bf16 rounding
+  m->to_dtype(torch::kBFloat16);
+  std::string path16 = ::testing::TempDir() + "/model_roundtrip_bf16.tmw";
+  save_model(*m, path16);
+  auto back16 = load_model(path16);
+  EXPECT_EQ(back16.model->dtype_probe().scalar_type(), torch::kFloat);
+  EXPECT_TRUE(torch::allclose(back16.model->sos_emb, m->sos_emb.to(torch::kFloat)));
+  ModelConfig other = cfg;
+  other.depth = 3;
+  LoadOptions o;
+  o.expect = &other;
+  EXPECT_NE(error_of([&] { load_model(path, o); }).find("does not match"), std::string::npos);
+  std::remove(path.c_str());
+  std::remove(path16.c_str());
+}
+
+TEST(ModelWeights, ReferenceCheckpointConvertsToTmwWithSameOutputs) {
+  auto ref = load_model(test::model_fixture("tiny_reference.pt"));
+  std::string path = ::testing::TempDir() + "/tiny_converted.tmw";
+  save_model(*ref.model, path);
+  auto tmw = load_model(path);
+  EXPECT_EQ(tmw.config, ref.config);
+  for (auto& [k, t] : model_state(*tmw.model)) {
+    auto want = ref.model->named_parameters(true).find(k);
+    if (want) EXPECT_TRUE(torch::equal(*want, t)) << k;
+  }
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace treemesh

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <torch/types.h>
 
 #include "treemesh/model/model_config.hpp"
@@ -36,7 +37,8 @@ struct LoadOptions {
 struct LoadedModel {
   TreeMeshGPT model{nullptr};
   ModelConfig config;
-  std::string format;  // "torch" (.pt) or "tmw"
+  std::string format;  // "torch" (.pt), "tmw" or "random"
+  nlohmann::json file_config;  // the .tmw's JSON config ({} for .pt)
 };
 
 // Opens PATH (.pt / .pth / .ckpt as a torch.save archive with a 'model' state dict, or a
@@ -44,6 +46,12 @@ struct LoadedModel {
 // Throws Error "PATH: ..." for garbage, missing/unexpected/wrong-shape keys, or a config
 // other than *expect. [O(file size)]
 LoadedModel load_model(const std::string& path, const LoadOptions& opt = {});
+
+// Writes the model as a treemesh weights file (.tmw, atomic: temp file + rename): weights in
+// their dtype, config JSON {"format", "treemesh_version", "model_config", "state_dict_config"}
+// plus the entries of `extra` (e.g. a training step). Readable by `treemesh inspect-model`
+// and load_model. [O(weights)]
+void save_model(TreeMeshGPTImpl& model, const std::string& path, const nlohmann::json& extra = {});
 
 // Resolves --model: a path, or "random:PRESET[:SEED]" (random weights, for benchmarks and
 // tests). [O(file size)]

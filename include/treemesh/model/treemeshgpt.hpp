@@ -232,6 +232,13 @@ torch::Tensor dequantize_tensor(const torch::Tensor& q, int bits);
 // buffers. These are exactly the reference state-dict keys.
 std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& m);
 
+// y = lin(x) for one position on the CPU with the AVX-512 GEMV kernels (gemv.hpp) when
+// possible (no grad, contiguous, same dtype), else lin->forward(x). x [.., in] with one row.
+torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x);
+// The GEMV kernels are on unless TREEMESH_TORCH_GEMV is set; this switches them.
+void set_fast_gemv(bool on);
+bool fast_gemv_enabled();
+
 // Sets at::set_num_threads from TREEMESH_THREADS or to min(hardware, 2 on this machine's
 // default). Call once per process before heavy work.
 void init_torch_threads();
