@@ -7,8 +7,12 @@ PKGS=(
   libassimp-dev libmeshoptimizer-dev libnanoflann-dev libcli11-dev libfmt-dev
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev libpng-dev
   libtorch-dev libopenblas0-openmp libtcmalloc-minimal4 libgoogle-perftools-dev
+  libqhull-dev libopen3d-dev chromium
   assimp-testmodels
 )
+# node and npm bundle three.js for `treemesh view` (scripts/build-web.sh); any node >= 18
+# will do, so Debian's is installed only when none is on PATH.
+command -v npm >/dev/null 2>&1 || PKGS+=(nodejs npm)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
