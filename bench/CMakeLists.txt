@@ -3,4 +3,8 @@ foreach(src ${BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE treemesh_core benchmark::benchmark)
+  if(TCMALLOC_LIB)  # as the CLI: glibc malloc page-faults on every large buffer
+    target_link_options(${name} PRIVATE -Wl,--no-as-needed)
+    target_link_libraries(${name} PRIVATE ${TCMALLOC_LIB})
+  endif()
 endforeach()

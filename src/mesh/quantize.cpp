@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cfenv>
 #include <cmath>
-#include <numeric>
 
 #include "treemesh/error.hpp"
 #include "treemesh/util/flat_hash.hpp"
@@ -120,12 +119,16 @@ QuantMesh clean_and_sort(const QuantMesh& in, CleanReport* report) {
     if (used[i]) order.push_back(static_cast<int32_t>(i));
   rep.merged_vertices = rep.input_vertices - static_cast<int64_t>(welded.size());
   rep.unreferenced_vertices = static_cast<int64_t>(welded.size() - order.size());
-  std::sort(order.begin(), order.end(), [&](int32_t a, int32_t b) {
-    const IVec3 &p = welded[a], &r = welded[b];
-    if (p[2] != r[2]) return p[2] < r[2];
-    if (p[1] != r[1]) return p[1] < r[1];
-    return p[0] < r[0];
-  });
+  // Grid positions are unique after welding, so sorting packed (z, y, x, index) words gives
+  // the (z, y, x) order with no ties; 30 + 21 bits fit in one word.
+  std::vector<uint64_t> vkeys(order.size());
+  for (size_t i = 0; i < order.size(); ++i) {
+    const IVec3& p = welded[order[i]];
+    vkeys[i] = (((static_cast<uint64_t>(p[2]) << 20) | (static_cast<uint64_t>(p[1]) << 10) | static_cast<uint64_t>(p[0])) << 21) |
+               static_cast<uint64_t>(order[i]);
+  }
+  std::sort(vkeys.begin(), vkeys.end());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int32_t>(vkeys[i] & ((1u << 21) - 1));
   std::vector<int32_t> rank(welded.size(), -1);
   QuantMesh out;
   out.bits = in.bits;
@@ -137,19 +140,20 @@ QuantMesh clean_and_sort(const QuantMesh& in, CleanReport* report) {
   for (auto& f : faces)
     for (int32_t& c : f) c = rank[c];
 
-  // 5. Sort faces by (c2, c1, c0) (stable, as numpy's lexsort), then rotate to (c2, c0, c1).
-  std::vector<int32_t> fo(faces.size());
-  std::iota(fo.begin(), fo.end(), 0);
-  std::stable_sort(fo.begin(), fo.end(), [&](int32_t a, int32_t b) {
-    const Face &p = faces[a], &r = faces[b];
-    if (p[2] != r[2]) return p[2] < r[2];
-    if (p[1] != r[1]) return p[1] < r[1];
-    return p[0] < r[0];
-  });
+  // 5. Sort faces by (c2, c1, c0), then rotate each to (c2, c0, c1). Duplicates are gone, so
+  // keys are unique and sorting packed words equals numpy's stable lexsort.
+  std::vector<uint64_t> fkeys(faces.size());
+  for (size_t i = 0; i < faces.size(); ++i) {
+    const Face& f = faces[i];
+    fkeys[i] = (static_cast<uint64_t>(f[2]) << 42) | (static_cast<uint64_t>(f[1]) << 21) | static_cast<uint64_t>(f[0]);
+  }
+  std::sort(fkeys.begin(), fkeys.end());
   out.F.resize(faces.size());
-  for (size_t i = 0; i < fo.size(); ++i) {
-    const Face& f = faces[fo[i]];
-    out.F[i] = {f[2], f[0], f[1]};
+  constexpr uint64_t m21 = (1u << 21) - 1;
+  for (size_t i = 0; i < fkeys.size(); ++i) {
+    const auto c2 = static_cast<int32_t>(fkeys[i] >> 42), c1 = static_cast<int32_t>((fkeys[i] >> 21) & m21),
+               c0 = static_cast<int32_t>(fkeys[i] & m21);
+    out.F[i] = {c2, c0, c1};
   }
   if (report) *report = rep;
   return out;
