@@ -46,6 +46,7 @@ struct TorchCheckpoint::Impl {
   std::vector<std::string> top_keys;
   std::vector<std::string> top_summary;
   std::unordered_map<std::string, StorageInfo> storages;  // by archive entry name
+  bool verify_crc = true;
   explicit Impl(ZipReader z) : zip(std::move(z)) {}
 };
 
@@ -168,6 +169,7 @@ const std::vector<TensorRecord>& TorchCheckpoint::tensors() const { return impl_
 const std::vector<std::string>& TorchCheckpoint::top_level_keys() const { return impl_->top_keys; }
 std::vector<std::string> TorchCheckpoint::top_level_summary() const { return impl_->top_summary; }
 const std::string& TorchCheckpoint::path() const { return impl_->path; }
+void TorchCheckpoint::set_verify_crc(bool on) { impl_->verify_crc = on; }
 
 const TensorRecord* TorchCheckpoint::find(const std::string& name) const {
   auto it = impl_->by_name.find(name);
@@ -183,7 +185,7 @@ uint64_t TorchCheckpoint::storage_bytes() const {
 void TorchCheckpoint::read_storage(const std::string& key, void* dst, size_t bytes) const {
   auto it = impl_->storages.find(key);
   if (it == impl_->storages.end()) fail("{}: no storage '{}' in the state dict", impl_->path, key);
-  impl_->zip.read_all(*it->second.entry, dst, bytes);
+  impl_->zip.read_all(*it->second.entry, dst, bytes, impl_->verify_crc);
 }
 
 void TorchCheckpoint::read_tensor(const TensorRecord& t, void* dst, size_t bytes) const {
@@ -200,7 +202,7 @@ void TorchCheckpoint::read_tensor(const TensorRecord& t, void* dst, size_t bytes
   if (numel == 0) return;
   if (t.contiguous()) {
     if (t.storage_offset == 0 && numel == t.storage_numel) {
-      impl_->zip.read_all(entry, dst, bytes);
+      impl_->zip.read_all(entry, dst, bytes, impl_->verify_crc);
     } else {
       impl_->zip.read(entry, static_cast<uint64_t>(t.storage_offset) * esize, dst, bytes);
     }

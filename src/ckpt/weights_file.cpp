@@ -180,6 +180,7 @@ struct WeightsFile::Impl {
   nlohmann::json config;
   std::vector<WeightsTensor> tensors;
   std::unordered_map<std::string, size_t> by_name;
+  bool verify_crc = true;
   ~Impl() {
     if (fd >= 0) ::close(fd);
   }
@@ -279,6 +280,7 @@ uint32_t WeightsFile::version() const { return impl_->version; }
 const nlohmann::json& WeightsFile::config() const { return impl_->config; }
 const std::vector<WeightsTensor>& WeightsFile::tensors() const { return impl_->tensors; }
 uint64_t WeightsFile::file_size() const { return impl_->file_size; }
+void WeightsFile::set_verify_crc(bool on) { impl_->verify_crc = on; }
 
 const WeightsTensor* WeightsFile::find(const std::string& name) const {
   auto it = impl_->by_name.find(name);
@@ -294,10 +296,10 @@ void WeightsFile::read_tensor(const WeightsTensor& t, void* dst, size_t bytes) c
     const size_t chunk = std::min<size_t>(bytes - done, size_t{8} << 20);
     if (!pread_all(impl_->fd, impl_->data_offset + t.offset + done, p + done, chunk))
       fail("{}: read error in tensor '{}': {}", impl_->path, t.name, std::strerror(errno));
-    c = crc_of(p + done, chunk, c);
+    if (impl_->verify_crc) c = crc_of(p + done, chunk, c);
     done += chunk;
   }
-  if (c != t.crc32) fail("{}: checksum mismatch in tensor '{}' (corrupt data)", impl_->path, t.name);
+  if (impl_->verify_crc && c != t.crc32) fail("{}: checksum mismatch in tensor '{}' (corrupt data)", impl_->path, t.name);
 }
 
 }  // namespace treemesh

@@ -59,6 +59,11 @@ WeightsFormat WeightsSource::format() const { return impl_->tmw ? WeightsFormat:
 const char* WeightsSource::format_name() const { return impl_->tmw ? "treemesh-tmw" : "pytorch-zip"; }
 const std::string& WeightsSource::path() const { return impl_->path; }
 const std::vector<SourceTensor>& WeightsSource::tensors() const { return impl_->tensors; }
+void WeightsSource::set_verify_checksums(bool on) {
+  if (impl_->pt) impl_->pt->set_verify_crc(on);
+  if (impl_->tmw) impl_->tmw->set_verify_crc(on);
+}
+
 const TorchCheckpoint* WeightsSource::torch_checkpoint() const { return impl_->pt ? &*impl_->pt : nullptr; }
 const WeightsFile* WeightsSource::weights_file() const { return impl_->tmw ? &*impl_->tmw : nullptr; }
 const nlohmann::json& WeightsSource::config() const { return impl_->tmw ? impl_->tmw->config() : impl_->empty_config; }

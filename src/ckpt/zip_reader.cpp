@@ -273,12 +273,16 @@ void ZipReader::read(const ZipEntry& e, uint64_t offset, void* dst, size_t n) co
   }
 }
 
-void ZipReader::read_all(const ZipEntry& e, void* dst, size_t n) const {
+void ZipReader::read_all(const ZipEntry& e, void* dst, size_t n, bool verify_crc) const {
   if (n != e.size)
     fail("{}: entry '{}' has {} bytes, destination has {}", path_, printable(e.name), e.size, n);
   if (e.method == 8) {
     if (n == 0) return;
-    inflate_range(e, 0, dst, n, true);
+    inflate_range(e, 0, dst, n, verify_crc);
+    return;
+  }
+  if (!verify_crc) {
+    pread_exact(e.data_offset, dst, n);
     return;
   }
   // Read and checksum in slices so the CRC runs on cache-warm data.

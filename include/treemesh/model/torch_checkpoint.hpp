@@ -47,6 +47,9 @@ class TorchCheckpoint {
   // One line per top-level entry: "step: int 1234", "model: dict (291 entries)". [O(keys)]
   std::vector<std::string> top_level_summary() const;
   const std::string& path() const;
+  // Whether read_storage / whole-storage read_tensor check the archive's CRC-32 (default on;
+  // off saves about half of the load time with zlib's CRC).
+  void set_verify_crc(bool on);
   uint64_t storage_bytes() const;  // sum over the distinct storages of the state dict
   // Copies storage `key` (all storage_numel elements) into dst, which holds `bytes` bytes.
   void read_storage(const std::string& key, void* dst, size_t bytes) const;

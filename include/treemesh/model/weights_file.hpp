@@ -85,7 +85,9 @@ class WeightsFile {
   const std::vector<WeightsTensor>& tensors() const;
   const WeightsTensor* find(const std::string& name) const;  // nullptr if absent [O(1)]
   uint64_t file_size() const;
-  // Copies tensor t's data into dst (bytes must equal t.bytes) and checks its CRC-32. [O(bytes)]
+  void set_verify_crc(bool on);  // per-tensor CRC-32 check in read_tensor (default on)
+  // Copies tensor t's data into dst (bytes must equal t.bytes) and checks its CRC-32
+  // unless set_verify_crc(false). [O(bytes)]
   void read_tensor(const WeightsTensor& t, void* dst, size_t bytes) const;
 
   WeightsFile(WeightsFile&&) noexcept;

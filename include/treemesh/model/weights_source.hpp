@@ -53,6 +53,9 @@ class WeightsSource {
   // floating dtypes convert. Uses one temporary of the tensor's size when converting. [O(bytes)]
   void read_as(const SourceTensor& t, DType to, void* dst, size_t bytes) const;
 
+  // Checksum checks on reads (zip CRC-32 / .tmw per-tensor CRC-32); default on.
+  void set_verify_checksums(bool on);
+
   const TorchCheckpoint* torch_checkpoint() const;  // nullptr unless format() == Torch
   const WeightsFile* weights_file() const;          // nullptr unless format() == Tmw
 

@@ -37,8 +37,9 @@ class ZipReader {
   // one pread; deflate entries are inflated from the start (skipping `offset` bytes). [O(n)
   // stored, O(offset + n) deflate]
   void read(const ZipEntry& e, uint64_t offset, void* dst, size_t n) const;
-  // Copies the whole entry (n must equal e.size) and checks its CRC-32. [O(size)]
-  void read_all(const ZipEntry& e, void* dst, size_t n) const;
+  // Copies the whole entry (n must equal e.size) and, with verify_crc, checks its CRC-32
+  // (zlib's CRC runs at a few hundred MB/s: about as long as the read itself). [O(size)]
+  void read_all(const ZipEntry& e, void* dst, size_t n, bool verify_crc = true) const;
   // The whole entry as a string, refusing entries larger than max_bytes. [O(size)]
   std::string read_string(const ZipEntry& e, size_t max_bytes) const;
   // pread of raw file bytes; throws Error if the range is outside the file. [O(n)]
