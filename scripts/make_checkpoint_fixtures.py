@@ -162,8 +162,10 @@ def tensor_entry(t):
 
 def repack(src, dst, compression):
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", compression) as zout:
-        for info in zin.infolist():
-            zout.writestr(info.filename, zin.read(info.filename))
+        for info in zin.infolist():  # fixed timestamps: the fixture is reproducible
+            entry = zipfile.ZipInfo(info.filename, date_time=(1980, 1, 1, 0, 0, 0))
+            entry.compress_type = compression
+            zout.writestr(entry, zin.read(info.filename))
 
 
 def repack_zip64(src, dst):
