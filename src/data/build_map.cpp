@@ -1,0 +1,272 @@
+// Phase 1 of dataset build: input discovery and the per-file pipeline (see build.hpp).
+#include "build_map.hpp"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <unordered_map>
+
+#include "treemesh/data/debian_copyright.hpp"
+#include "treemesh/data/family.hpp"
+#include "treemesh/data/fetch.hpp"
+#include "treemesh/data/game_formats.hpp"
+#include "treemesh/data/orient.hpp"
+#include "treemesh/data/silhouette.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/halfedge.hpp"
+#include "treemesh/mesh/io.hpp"
+#include "treemesh/mesh/quantize.hpp"
+#include "treemesh/token/tree_sequence.hpp"
+
+namespace fs = std::filesystem;
+
+namespace treemesh::detail {
+namespace {
+
+const std::set<std::string> kMeshExtensions = {"pmd", "spm", "g3d", "obj", "ply", "stl", "off",
+                                               "glb", "gltf", "fbx", "dae", "3ds", "b3d", "x"};
+// assimp formats whose convention is Y up
+const std::set<std::string> kYUpExtensions = {"obj", "glb", "gltf", "fbx", "dae", "b3d", "x"};
+
+std::string extension_of(const std::string& p) {
+  std::string e = fs::path(p).extension().string();
+  if (!e.empty()) e = e.substr(1);
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+  return e;
+}
+
+// What a fetched package folder says about itself (fetch.hpp), cached per folder.
+struct PackageInfo {
+  bool found = false;
+  std::string root, package, version, source, license;
+  bool eval = false;
+  DebianCopyright copyright;
+};
+
+std::mutex g_pkg_mu;
+std::unordered_map<std::string, std::shared_ptr<PackageInfo>> g_pkg_cache;
+
+std::shared_ptr<PackageInfo> package_of(const fs::path& file) {
+  std::vector<std::string> visited;
+  std::shared_ptr<PackageInfo> found;
+  for (fs::path d = file.parent_path(); !d.empty(); d = d.parent_path()) {
+    const std::string ds = d.string();
+    {
+      std::lock_guard<std::mutex> lock(g_pkg_mu);
+      if (auto it = g_pkg_cache.find(ds); it != g_pkg_cache.end()) {
+        found = it->second;
+        break;
+      }
+    }
+    visited.push_back(ds);
+    if (fs::exists(d / kPackageMarker)) {
+      auto info = std::make_shared<PackageInfo>();
+      try {
+        auto j = nlohmann::json::parse(read_file((d / kPackageMarker).string()));
+        info->found = true;
+        info->root = ds;
+        info->package = j.value("package", "");
+        info->version = j.value("version", "");
+        info->source = j.value("source", "");
+        info->license = j.value("license", "");
+        info->eval = j.value("eval", false);
+        std::string c = j.value("copyright", "");
+        if (!c.empty() && fs::exists(d / c)) info->copyright = DebianCopyright::parse(read_file((d / c).string()));
+      } catch (const std::exception&) {
+        info->found = false;
+      }
+      found = info;
+      break;
+    }
+    if (d == d.root_path()) break;
+  }
+  if (!found) found = std::make_shared<PackageInfo>();
+  std::lock_guard<std::mutex> lock(g_pkg_mu);
+  for (auto& v : visited) g_pkg_cache[v] = found;
+  return found;
+}
+
+MapResult reject(MapResult r, const std::string& reason, const std::string& detail) {
+  r.reason = reason;
+  r.detail = detail;
+  return r;
+}
+
+}  // namespace
+
+uint64_t fnv1a(const void* data, size_t n, uint64_t h) {
+  auto p = static_cast<const unsigned char*>(data);
+  for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  return h;
+}
+
+uint64_t geometry_hash(const QuantMesh& q) {
+  uint64_t h = fnv1a(&q.bits, sizeof q.bits);
+  h = fnv1a(q.V.data(), q.V.size() * sizeof(IVec3), h);
+  return fnv1a(q.F.data(), q.F.size() * sizeof(Face), h);
+}
+
+std::vector<InputFile> collect_inputs(const std::vector<std::string>& inputs) {
+  std::vector<InputFile> out;
+  std::set<std::string> targets;
+  for (const auto& in : inputs) {
+    fs::path root = fs::path(in).lexically_normal();
+    if (root.filename().empty()) root = root.parent_path();
+    if (!fs::exists(root)) fail("{}: no such file or folder", in);
+    const std::string root_name = root.filename().string();
+    std::vector<fs::path> files;
+    if (fs::is_regular_file(root)) {
+      files.push_back(root);
+    } else {
+      for (auto it = fs::recursive_directory_iterator(root, fs::directory_options::skip_permission_denied);
+           it != fs::recursive_directory_iterator(); ++it) {
+        std::error_code ec;
+        if (it->is_regular_file(ec) && kMeshExtensions.count(extension_of(it->path().string())))
+          files.push_back(it->path());
+      }
+    }
+    for (auto& p : files) {
+      InputFile f;
+      f.path = p.string();
+      f.key = fs::is_regular_file(root) ? root_name : root_name + "/" + p.lexically_relative(root).generic_string();
+      struct stat st;
+      if (stat(f.path.c_str(), &st) == 0) {
+        f.size = st.st_size;
+        f.mtime = st.st_mtime;
+      }
+      out.push_back(f);
+    }
+  }
+  std::sort(out.begin(), out.end(), [](auto& a, auto& b) { return a.key < b.key; });
+  // a symlink and its target (MegaGlest shares models between tilesets): keep the first key
+  std::vector<InputFile> unique;
+  for (auto& f : out) {
+    std::error_code ec;
+    std::string t = fs::weakly_canonical(f.path, ec).string();
+    if (ec) t = f.path;
+    if (targets.insert(t).second) unique.push_back(f);
+  }
+  return unique;
+}
+
+MapResult map_file(const InputFile& f, const BuildOptions& opt) {
+  MapResult r;
+  auto pkg = package_of(fs::path(f.path));
+  const std::string root_name = f.key.substr(0, f.key.find('/'));
+  std::string rel = f.key.substr(f.key.find('/') + 1);
+  if (pkg->found) rel = fs::path(f.path).lexically_relative(pkg->root).generic_string();
+  const std::string package = pkg->found ? pkg->package : root_name;
+  const std::string source = pkg->found && !pkg->source.empty() ? pkg->source : root_name;
+  const bool eval = pkg->eval || std::count(opt.eval_sources.begin(), opt.eval_sources.end(), source) > 0;
+  std::string license = pkg->found ? pkg->license : "unknown";
+  std::string copyright;
+  if (pkg->found)
+    if (const CopyrightStanza* st = pkg->copyright.find(rel)) {
+      if (!st->license.empty()) license = st->license;
+      copyright = st->copyright;
+    }
+  const Family fam = family_of(package, rel);
+  r.meta = {{"path", f.key},
+            {"package", package},
+            {"version", pkg->found ? pkg->version : ""},
+            {"source", source},
+            {"eval", eval},
+            {"license", license.empty() ? "unknown" : license},
+            {"copyright", copyright},
+            {"family", fam.key},
+            {"one_per_family", fam.one_per_family},
+            {"preference", fam.preference}};
+
+  Mesh m;
+  const std::string ext = extension_of(f.path);
+  try {
+    if (!read_game_mesh(f.path, m)) {
+      m = read_mesh(f.path);
+      const bool y_up = opt.up == "y" || (opt.up == "auto" && kYUpExtensions.count(ext));
+      if (y_up)
+        for (auto& v : m.V) v = {v[0], -v[2], v[1]};  // rotation: winding unchanged
+    }
+    validate(m);
+  } catch (const Error& e) {
+    return reject(std::move(r), "unreadable", e.what());
+  }
+  normalize(m, NormalizeMode::Training);
+  QuantMesh q;
+  try {
+    q = quantize_and_clean(m, opt.bits);
+  } catch (const Error& e) {
+    return reject(std::move(r), "unreadable", e.what());
+  }
+  r.meta["faces"] = q.F.size();
+  r.meta["vertices"] = q.V.size();
+  if (q.F.empty()) return reject(std::move(r), "empty after cleaning", "");
+  if (int64_t(q.F.size()) < opt.min_faces)
+    return reject(std::move(r), "too few faces", fmt::format("{} faces", q.F.size()));
+  if (int64_t(q.F.size()) > opt.max_faces)
+    return reject(std::move(r), "too many faces", fmt::format("{} faces", q.F.size()));
+  Topology topo = analyze_topology(q);
+  if (!topo.tokenizable() && topo.issues.front().kind == ManifoldIssue::DuplicateDirectedEdge) {
+    // maybe only some faces are wound the other way: re-orient and look again
+    QuantMesh fixed = q;
+    const int64_t flipped = orient_consistently(fixed);
+    if (flipped > 0) {
+      fixed = clean_and_sort(fixed);
+      Topology t2 = analyze_topology(fixed);
+      if (t2.tokenizable() || t2.issues.front().kind != ManifoldIssue::DuplicateDirectedEdge) {
+        q = std::move(fixed);
+        topo = std::move(t2);
+        r.meta["reoriented_faces"] = flipped;
+      }
+    }
+  }
+  if (!topo.tokenizable()) {
+    const ManifoldIssue& issue = topo.issues.front();
+    // A directed edge used twice is a flipped neighbour unless the edge has > 2 faces.
+    std::string reason = "non-manifold";
+    if (issue.kind == ManifoldIssue::DuplicateDirectedEdge) {
+      std::map<std::pair<int32_t, int32_t>, int> uses;
+      for (auto& fc : q.F)
+        for (int k = 0; k < 3; ++k) {
+          int32_t a = fc[k], b = fc[(k + 1) % 3];
+          ++uses[{std::min(a, b), std::max(a, b)}];
+        }
+      bool over = false;
+      for (auto& [e, n] : uses) over |= n > 2;
+      reason = over ? "non-manifold" : "inconsistent winding";
+    }
+    return reject(std::move(r), reason, issue.message);
+  }
+  int64_t components = 0;
+  try {
+    Traversal t = encode_traversal(q);
+    components = int64_t(t.components.size());
+  } catch (const Error& e) {
+    return reject(std::move(r), "not tokenizable", e.what());
+  }
+  r.meta["components"] = components;
+  r.meta["sequence_length"] = 2 * int64_t(q.F.size()) + 4 * components + 1;
+  if (opt.projection_filter && !eval) {
+    Silhouettes s = render_silhouettes(q, opt.view_resolution, opt.min_cluster_fraction);
+    for (int v = 0; v < 3; ++v) {
+      static const char* names[] = {"top (z)", "front (y)", "side (x)"};
+      if (s.area[v] < opt.min_view_area)
+        return reject(std::move(r), "projection: tiny view",
+                      fmt::format("{} view fills {:.4f} of its image", names[v], s.area[v]));
+      if (s.clusters[v] > opt.max_clusters)
+        return reject(std::move(r), "projection: several clusters",
+                      fmt::format("{} view has {} clusters", names[v], s.clusters[v]));
+    }
+  }
+  r.meta["hash"] = fmt::format("{:016x}", geometry_hash(q));
+  r.meshes.quant = std::move(q);
+  r.meshes.fine = fine_mesh(m);
+  if (r.meta.contains("reoriented_faces")) orient_consistently(r.meshes.fine);
+  return r;
+}
+
+}  // namespace treemesh::detail

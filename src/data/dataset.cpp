@@ -1,0 +1,109 @@
+// Dataset reader (see dataset.hpp).
+#include "treemesh/data/dataset.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <map>
+
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace treemesh {
+
+Dataset Dataset::open(const std::string& dir) {
+  Dataset d;
+  d.dir_ = dir;
+  const std::string mpath = (fs::path(dir) / "manifest.json").string();
+  if (!fs::exists(mpath)) fail("{}: not a dataset (no manifest.json; unfinished build?)", dir);
+  try {
+    d.manifest_ = nlohmann::json::parse(read_file(mpath));
+  } catch (const nlohmann::json::exception& e) {
+    fail("{}: manifest is not valid JSON: {}", mpath, e.what());
+  }
+  const auto& m = d.manifest_;
+  try {
+    if (m.value("format", "") != "treemesh-dataset") fail("{}: not a treemesh dataset manifest", mpath);
+    if (m.value("version", 0) != kDatasetFormatVersion)
+      fail("{}: dataset version {} (this build reads {})", mpath, m.value("version", 0), kDatasetFormatVersion);
+    d.kind_ = m.value("kind", "dataset");
+    d.bits_ = m.at("bits").get<int>();
+    std::map<std::string, uint64_t> shard_sizes;
+    for (const auto& s : m.at("samples")) {
+      DatasetSample x;
+      x.index = s.at("index");
+      x.path = s.at("path");
+      x.package = s.value("package", "");
+      x.source = s.value("source", "");
+      x.license = s.value("license", "");
+      x.family = s.value("family", "");
+      x.split = s.value("split", "");
+      x.faces = s.value("faces", int64_t(0));
+      x.vertices = s.value("vertices", int64_t(0));
+      x.components = s.value("components", int64_t(0));
+      x.sequence_length = s.value("sequence_length", int64_t(0));
+      if (x.index != int64_t(d.samples_.size())) fail("{}: sample {} has index {}", mpath, d.samples_.size(), x.index);
+      Where w{s.at("shard"), s.at("offset"), s.at("length"), s.at("crc32")};
+      if (w.shard.find('/') != std::string::npos) fail("{}: sample {} shard name '{}' has a '/'", mpath, x.index, w.shard);
+      auto it = shard_sizes.find(w.shard);
+      if (it == shard_sizes.end()) {
+        std::error_code ec;
+        uint64_t sz = fs::file_size(fs::path(dir) / w.shard, ec);
+        if (ec) fail("{}: shard {} of sample {} is missing", dir, w.shard, x.index);
+        it = shard_sizes.emplace(w.shard, sz).first;
+      }
+      if (w.offset + w.length > it->second || w.length < 12)
+        fail("{}: sample {} lies outside {} ({} + {} > {} bytes)", dir, x.index, w.shard, w.offset, w.length, it->second);
+      d.samples_.push_back(x);
+      d.where_.push_back(w);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    fail("{}: malformed manifest: {}", mpath, e.what());
+  }
+  return d;
+}
+
+const DatasetSample& Dataset::sample(int64_t i) const {
+  if (i < 0 || i >= size()) fail("{}: sample {} out of range (0..{})", dir_, i, size() - 1);
+  return samples_[i];
+}
+
+std::vector<int64_t> Dataset::split(const std::string& name) const {
+  std::vector<int64_t> out;
+  for (auto& s : samples_)
+    if (s.split == name) out.push_back(s.index);
+  return out;
+}
+
+SampleMeshes Dataset::load(int64_t i) const {
+  sample(i);
+  const Where& w = where_[i];
+  const std::string path = (fs::path(dir_) / w.shard).string();
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+  std::string buf(w.length, '\0');
+  size_t got = 0;
+  while (got < w.length) {
+    ssize_t n = pread(fd, buf.data() + got, w.length - got, off_t(w.offset + got));
+    if (n <= 0) {
+      ::close(fd);
+      fail("{} offset {}: truncated record of sample {}", path, w.offset + got, i);
+    }
+    got += size_t(n);
+  }
+  ::close(fd);
+  const std::string where = fmt::format("{} offset {} (sample {})", path, w.offset, i);
+  if (crc32_of(std::string_view(buf).substr(8, buf.size() - 12)) != w.crc)
+    fail("{}: checksum differs from the manifest (corrupt shard)", where);
+  SampleMeshes s = decode_sample_record(buf, where);
+  if (s.quant.bits != bits_) fail("{}: record has {} bits, dataset {}", where, s.quant.bits, bits_);
+  return s;
+}
+
+}  // namespace treemesh
