@@ -106,9 +106,17 @@ uint64_t fnv1a(const void* data, size_t n, uint64_t h) {
 }
 
 uint64_t geometry_hash(const QuantMesh& q) {
+  // Vertices are sorted by clean_and_sort; a face's starting corner depends on the file, so
+  // each face is rotated to start at its smallest index and the faces sorted.
+  std::vector<Face> faces = q.F;
+  for (Face& f : faces) {
+    int k = int(std::min_element(f.begin(), f.end()) - f.begin());
+    std::rotate(f.begin(), f.begin() + k, f.end());
+  }
+  std::sort(faces.begin(), faces.end());
   uint64_t h = fnv1a(&q.bits, sizeof q.bits);
   h = fnv1a(q.V.data(), q.V.size() * sizeof(IVec3), h);
-  return fnv1a(q.F.data(), q.F.size() * sizeof(Face), h);
+  return fnv1a(faces.data(), faces.size() * sizeof(Face), h);
 }
 
 std::vector<InputFile> collect_inputs(const std::vector<std::string>& inputs) {

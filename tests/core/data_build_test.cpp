@@ -1,0 +1,228 @@
+// dataset build / merge / stats / reader on the fixture corpus (tests/fixtures/dataset,
+// made by make_corpus.py): one mesh per rejection path, a held-out eval package, a shard
+// build merged back, a resumed build, and corrupt shards.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "treemesh/data/build.hpp"
+#include "treemesh/data/dataset.hpp"
+#include "treemesh/data/stats.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/io.hpp"
+#include "treemesh/mesh/quantize.hpp"
+#include "treemesh/token/tree_sequence.hpp"
+
+namespace fs = std::filesystem;
+
+namespace treemesh {
+namespace {
+
+std::string corpus(const char* pkg) { return std::string(TREEMESH_TEST_DATA) + "/dataset/corpus/" + pkg; }
+
+fs::path temp_dir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("treemesh_data_build_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(p);
+  return p;
+}
+
+BuildOptions fixture_options(const fs::path& out) {
+  BuildOptions o;
+  o.inputs = {corpus("gamepack"), corpus("evalpack")};
+  o.output = out.string();
+  o.max_faces = 1000;
+  o.val_permille = 500;  // few families: send about half to val so both splits occur
+  o.samples_per_shard = 3;
+  o.progress = false;
+  return o;
+}
+
+std::string name_of(const std::string& path) { return fs::path(path).filename().string(); }
+
+std::string slurp(const fs::path& p) { return read_file(p.string()); }
+
+class DatasetBuild : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(temp_dir("oneshot"));
+    summary_ = new BuildSummary(build_dataset(fixture_options(*dir_)));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+    delete summary_;
+  }
+  static fs::path* dir_;
+  static BuildSummary* summary_;
+};
+fs::path* DatasetBuild::dir_ = nullptr;
+BuildSummary* DatasetBuild::summary_ = nullptr;
+
+TEST_F(DatasetBuild, CountsAndRejectionReasons) {
+  EXPECT_EQ(summary_->files, 16);
+  EXPECT_EQ(summary_->kept, 8);
+  const std::map<std::string, int64_t> want = {
+      {"duplicate", 1},     {"near-duplicate", 1},           {"non-manifold", 1},
+      {"too few faces", 1}, {"too many faces", 1},           {"unreadable", 1},
+      {"projection: tiny view", 1}, {"projection: several clusters", 1}};
+  EXPECT_EQ(summary_->rejected, want);
+  Dataset d = Dataset::open(dir_->string());
+  std::map<std::string, std::string> reason;
+  for (auto& r : d.manifest().at("rejected")) reason[name_of(r.at("path"))] = r.at("reason");
+  EXPECT_EQ(reason["ball_copy.ply"], "duplicate");       // same ball, other order and format
+  EXPECT_EQ(reason["rock_b.obj"], "near-duplicate");     // jittered copy of rock_a.g3d
+  EXPECT_EQ(reason["finned_ball.obj"], "non-manifold");  // three faces on an edge
+  EXPECT_EQ(reason["tetra.obj"], "too few faces");
+  EXPECT_EQ(reason["big_ball.obj"], "too many faces");
+  EXPECT_EQ(reason["broken.pmd"], "unreadable");
+  EXPECT_EQ(reason["floor_tile.obj"], "projection: tiny view");
+  EXPECT_EQ(reason["two_balls.obj"], "projection: several clusters");
+}
+
+TEST_F(DatasetBuild, SplitsLicencesAndSamplesLoad) {
+  Dataset d = Dataset::open(dir_->string());
+  ASSERT_EQ(d.size(), 8);
+  EXPECT_EQ(d.bits(), 7);
+  std::map<std::string, std::string> split_of_family;
+  for (auto& s : d.samples()) {
+    SCOPED_TRACE(s.path);
+    const bool from_eval = s.path.find("evalpack/") == 0;
+    EXPECT_EQ(s.split == "eval", from_eval);
+    EXPECT_TRUE(s.split == "train" || s.split == "val" || s.split == "eval");
+    auto [it, inserted] = split_of_family.emplace(s.family, s.split);
+    EXPECT_EQ(it->second, s.split) << "family in two splits";
+    if (name_of(s.path) == "ring.pmd") EXPECT_EQ(s.license, "CC-BY-SA-3.0");  // per-file stanza
+    if (name_of(s.path) == "ball.obj") EXPECT_EQ(s.license, "CC0-1.0");
+    if (name_of(s.path) == "lamp.obj") EXPECT_EQ(s.license, "LGPL-3");
+    SampleMeshes m = d.load(s.index);
+    EXPECT_EQ(int64_t(m.quant.F.size()), s.faces);
+    EXPECT_EQ(int64_t(m.quant.V.size()), s.vertices);
+    Traversal t = encode_traversal(m.quant);
+    EXPECT_EQ(int64_t(t.components.size()), s.components);
+    EXPECT_EQ(2 * s.faces + 4 * s.components + 1, s.sequence_length);
+    // the 16-bit mesh re-quantizes to (almost exactly) the stored 7-bit mesh
+    Mesh f = d.load_float(s.index);
+    QuantMesh again = quantize_and_clean(f, 7);
+    EXPECT_NEAR(double(again.F.size()), double(s.faces), 0.02 * s.faces);
+  }
+  EXPECT_EQ(d.split("eval").size(), 2u);
+  EXPECT_FALSE(d.split("train").empty());
+  EXPECT_FALSE(d.split("val").empty());
+  EXPECT_EQ(d.split("train").size() + d.split("val").size() + d.split("eval").size(), 8u);
+  // re-oriented faces of twisted_ring are recorded
+  bool found = false;
+  for (auto& s : d.manifest().at("samples"))
+    if (name_of(s.at("path")) == "twisted_ring.obj") found = s.value("reoriented_faces", 0) > 0;
+  EXPECT_TRUE(found);
+  const std::string attribution = slurp(*dir_ / "ATTRIBUTION");
+  EXPECT_NE(attribution.find("Package: gamepack"), std::string::npos);
+  EXPECT_NE(attribution.find("CC-BY-SA-3.0 (1)"), std::string::npos);
+  EXPECT_NE(attribution.find("2024 Prop Artist"), std::string::npos);
+}
+
+TEST_F(DatasetBuild, RebuildIsIdentical) {
+  fs::path again = temp_dir("again");
+  BuildOptions o = fixture_options(again);
+  o.threads = 1;  // a different thread count must not change anything
+  build_dataset(o);
+  EXPECT_EQ(slurp(again / "manifest.json"), slurp(*dir_ / "manifest.json"));
+  for (auto& e : fs::directory_iterator(*dir_))
+    if (e.path().extension() == ".tmds") EXPECT_EQ(slurp(e.path()), slurp(again / e.path().filename()));
+  fs::remove_all(again);
+}
+
+TEST_F(DatasetBuild, ShardsMergedEqualOneShot) {
+  fs::path s0 = temp_dir("s0"), s1 = temp_dir("s1"), merged = temp_dir("merged");
+  for (int i = 0; i < 2; ++i) {
+    BuildOptions o = fixture_options(i == 0 ? s0 : s1);
+    o.shard_index = i;
+    o.shard_count = 2;
+    build_dataset(o);
+  }
+  EXPECT_TRUE(Dataset::open(s0.string()).is_shard());
+  EXPECT_GT(Dataset::open(s0.string()).size(), 0);
+  BuildSummary m = merge_datasets({s0.string(), s1.string()}, merged.string(), false);
+  EXPECT_EQ(m.kept, summary_->kept);
+  EXPECT_EQ(m.rejected, summary_->rejected);
+  auto a = nlohmann::json::parse(slurp(merged / "manifest.json"));
+  auto b = nlohmann::json::parse(slurp(*dir_ / "manifest.json"));
+  EXPECT_EQ(a.at("samples"), b.at("samples"));
+  EXPECT_EQ(a.at("rejected"), b.at("rejected"));
+  EXPECT_EQ(a.at("split_counts"), b.at("split_counts"));
+  for (auto& e : fs::directory_iterator(*dir_))
+    if (e.path().extension() == ".tmds") EXPECT_EQ(slurp(e.path()), slurp(merged / e.path().filename()));
+  EXPECT_EQ(slurp(merged / "ATTRIBUTION"), slurp(*dir_ / "ATTRIBUTION"));
+  for (auto& p : {s0, s1, merged}) fs::remove_all(p);
+}
+
+TEST_F(DatasetBuild, ResumesFromATornJournal) {
+  fs::path dir = temp_dir("resume");
+  build_dataset(fixture_options(dir));
+  const fs::path journal = dir / ".work" / "journal.bin";
+  const auto full = fs::file_size(journal);
+  fs::resize_file(journal, full / 2 + 3);  // as if killed mid-write
+  fs::remove(dir / "manifest.json");
+  build_dataset(fixture_options(dir));
+  EXPECT_EQ(slurp(dir / "manifest.json"), slurp(*dir_ / "manifest.json"));
+  EXPECT_EQ(fs::file_size(journal), full);
+  fs::remove_all(dir);
+}
+
+TEST_F(DatasetBuild, StatsTextAndSvg) {
+  Dataset d = Dataset::open(dir_->string());
+  std::string text = dataset_stats_text(d);
+  EXPECT_NE(text.find("8 meshes, 7 bits"), std::string::npos) << text;
+  EXPECT_NE(text.find("gamepack"), std::string::npos);
+  EXPECT_NE(text.find("evalsrc"), std::string::npos);
+  EXPECT_NE(text.find("sequence length"), std::string::npos);
+  std::string svg = dataset_stats_svg(d);
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_GT(std::count(svg.begin(), svg.end(), '\n'), 20);
+}
+
+TEST_F(DatasetBuild, CorruptShardAndMissingManifestAreErrors) {
+  fs::path dir = temp_dir("corrupt");
+  fs::copy(*dir_, dir, fs::copy_options::recursive);
+  Dataset d = Dataset::open(dir.string());
+  const auto& w = d.manifest().at("samples").at(1);
+  {
+    std::fstream f(dir / w.at("shard").get<std::string>(), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(w.at("offset").get<int64_t>() + 40);
+    f.put('\x7f');
+  }
+  try {
+    d.load(1);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(d.load(0));
+  fs::resize_file(dir / "shard-00000.tmds", 20);
+  EXPECT_THROW(Dataset::open(dir.string()), Error);
+  fs::remove(dir / "manifest.json");
+  EXPECT_THROW(Dataset::open(dir.string()), Error);
+  fs::remove_all(dir);
+}
+
+TEST(DatasetCli, StatsAndBadInput) {
+  fs::path dir = temp_dir("cli");
+  const std::string cli = TREEMESH_CLI;
+  std::string cmd = cli + " dataset build " + corpus("gamepack") + " -o " + dir.string() +
+                    " --max-faces 1000 -q > " + (dir.string() + ".out") + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_NE(slurp(dir.string() + ".out").find("rejection reason"), std::string::npos);
+  cmd = cli + " dataset stats " + dir.string() + " > " + dir.string() + ".out 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_TRUE(fs::exists(dir / "stats.svg"));
+  cmd = cli + " dataset build /nonexistent/meshes -o " + dir.string() + "2 > " + dir.string() + ".out 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 1);
+  EXPECT_NE(slurp(dir.string() + ".out").find("treemesh: error: /nonexistent/meshes: no such"), std::string::npos);
+  fs::remove_all(dir);
+  fs::remove(dir.string() + ".out");
+}
+
+}  // namespace
+}  // namespace treemesh
