@@ -218,6 +218,19 @@ MapResult map_file(const InputFile& f, const BuildOptions& opt) {
   if (int64_t(q.F.size()) > opt.max_faces)
     return reject(std::move(r), "too many faces", fmt::format("{} faces", q.F.size()));
   Topology topo = analyze_topology(q);
+  if (!topo.tokenizable()) {
+    // double-sided cards: drop the back copies, then look again
+    QuantMesh fixed = q;
+    if (const int64_t removed = remove_backface_copies(fixed); removed > 0) {
+      q = clean_and_sort(fixed);
+      topo = analyze_topology(q);
+      r.meta["removed_backfaces"] = removed;
+      r.meta["faces"] = q.F.size();
+      r.meta["vertices"] = q.V.size();
+      if (int64_t(q.F.size()) < opt.min_faces)
+        return reject(std::move(r), "too few faces", fmt::format("{} faces without back copies", q.F.size()));
+    }
+  }
   if (!topo.tokenizable() && topo.issues.front().kind == ManifoldIssue::DuplicateDirectedEdge) {
     // maybe only some faces are wound the other way: re-orient and look again
     QuantMesh fixed = q;
@@ -273,6 +286,7 @@ MapResult map_file(const InputFile& f, const BuildOptions& opt) {
   r.meta["hash"] = fmt::format("{:016x}", geometry_hash(q));
   r.meshes.quant = std::move(q);
   r.meshes.fine = fine_mesh(m);
+  if (r.meta.contains("removed_backfaces")) remove_backface_copies(r.meshes.fine);
   if (r.meta.contains("reoriented_faces")) orient_consistently(r.meshes.fine);
   return r;
 }

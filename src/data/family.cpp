@@ -48,7 +48,7 @@ std::string family_stem(const std::string& filename) {
       continue;
     }
     size_t d = s.size();
-    while (d > 1 && std::isdigit(static_cast<unsigned char>(s[d - 1]))) --d;
+    while (d > 0 && std::isdigit(static_cast<unsigned char>(s[d - 1]))) --d;
     if (d < s.size() && d > 0) {
       s.resize(d);
       continue;

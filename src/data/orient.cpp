@@ -2,6 +2,7 @@
 #include "treemesh/data/orient.hpp"
 
 #include <algorithm>
+#include <array>
 #include <map>
 #include <vector>
 
@@ -56,6 +57,29 @@ int64_t orient_consistently(QuantMesh& m) {
       ++count;
     }
   return count;
+}
+
+int64_t remove_backface_copies(QuantMesh& m) {
+  // key: sorted corners; value: the first face's winding parity
+  std::map<std::array<int32_t, 3>, bool> seen;
+  std::vector<Face> kept;
+  kept.reserve(m.F.size());
+  int64_t removed = 0;
+  for (const Face& f : m.F) {
+    std::array<int32_t, 3> k = {f[0], f[1], f[2]};
+    std::sort(k.begin(), k.end());
+    // parity: whether (f0, f1, f2) is an even rotation of the sorted triple
+    const bool even = (f[0] == k[0] && f[1] == k[1]) || (f[1] == k[0] && f[2] == k[1]) ||
+                      (f[2] == k[0] && f[0] == k[1]);
+    auto [it, inserted] = seen.emplace(k, even);
+    if (!inserted && it->second != even) {
+      ++removed;
+      continue;
+    }
+    kept.push_back(f);
+  }
+  m.F = std::move(kept);
+  return removed;
 }
 
 }  // namespace treemesh

@@ -1,5 +1,5 @@
 #pragma once
-// Consistent orientation: game meshes often have a few faces wound the other way. When every
+// Orientation repairs. Consistent orientation: game meshes often have a few faces wound the other way. When every
 // edge has at most two faces and each edge-connected component is orientable, the faces of
 // each component are flipped to agree with the majority of that component.
 #include "treemesh/mesh/mesh.hpp"
@@ -10,5 +10,10 @@ namespace treemesh {
 // edge with more than two faces or a non-orientable component (then `m` is unchanged).
 // The result still needs clean_and_sort for the reference's face order. [O(F log F)]
 int64_t orient_consistently(QuantMesh& m);
+
+// Removes faces that repeat an earlier face with the opposite winding (the back side of a
+// double-sided card or leaf: the same triangle, so the shape is unchanged). Returns how many
+// were removed; the result needs clean_and_sort. [O(F log F)]
+int64_t remove_backface_copies(QuantMesh& m);
 
 }  // namespace treemesh
