@@ -39,6 +39,8 @@ const bool build_registered = treemesh::cli::add_command(
       sub.add_flag("--no-projection-filter", *no_proj, "keep meshes with tiny or broken silhouettes");
       sub.add_option("--min-view-area", o->min_view_area, "projection filter: smallest silhouette share")->capture_default_str();
       sub.add_option("--max-clusters", o->max_clusters, "projection filter: most silhouette clusters")->capture_default_str();
+      sub.add_option("--drop-nonmanifold", o->drop_nonmanifold,
+                     "repair: drop faces on non-manifold edges/vertices if at most this share of faces (0 = reject)")->capture_default_str();
       sub.add_flag("--no-dedup", *no_dedup, "keep duplicates and near-duplicates");
       sub.add_option("--near-duplicate-iou", o->near_duplicate_iou, "silhouette IoU that makes a near-duplicate")->capture_default_str();
       sub.add_option("--samples-per-shard", o->samples_per_shard, "records per shard file")->capture_default_str();

@@ -26,7 +26,7 @@ namespace treemesh {
 namespace {
 using detail::MapResult;
 // Bumped whenever phase 1 changes what it produces, so old journals are not reused.
-constexpr int kPipelineRevision = 4;
+constexpr int kPipelineRevision = 6;
 
 nlohmann::json options_json(const BuildOptions& o) {
   return {{"bits", o.bits},
@@ -38,6 +38,7 @@ nlohmann::json options_json(const BuildOptions& o) {
           {"min_cluster_fraction", o.min_cluster_fraction},
           {"max_clusters", o.max_clusters},
           {"dedup", o.dedup},
+          {"drop_nonmanifold", o.drop_nonmanifold},
           {"near_duplicate_iou", o.near_duplicate_iou},
           {"val_permille", o.val_permille},
           {"eval_sources", o.eval_sources},

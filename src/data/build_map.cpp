@@ -245,6 +245,27 @@ MapResult map_file(const InputFile& f, const BuildOptions& opt) {
       }
     }
   }
+  if (!topo.tokenizable() && opt.drop_nonmanifold > 0) {
+    QuantMesh fixed = q;
+    int64_t dropped = 0;
+    for (int round = 0; round < 3 && !analyze_topology(fixed).tokenizable(); ++round) {
+      const int64_t n = drop_nonmanifold_faces(fixed);
+      if (n == 0) break;
+      dropped += n;
+      fixed = clean_and_sort(fixed);
+      QuantMesh oriented = fixed;
+      if (orient_consistently(oriented) > 0) fixed = clean_and_sort(oriented);
+    }
+    Topology t2 = analyze_topology(fixed);
+    if (t2.tokenizable() && double(dropped) <= opt.drop_nonmanifold * double(q.F.size()) &&
+        int64_t(fixed.F.size()) >= opt.min_faces) {
+      q = std::move(fixed);
+      topo = std::move(t2);
+      r.meta["dropped_nonmanifold_faces"] = dropped;
+      r.meta["faces"] = q.F.size();
+      r.meta["vertices"] = q.V.size();
+    }
+  }
   if (!topo.tokenizable()) {
     const ManifoldIssue& issue = topo.issues.front();
     // A directed edge used twice is a flipped neighbour unless the edge has > 2 faces.
@@ -285,9 +306,7 @@ MapResult map_file(const InputFile& f, const BuildOptions& opt) {
   }
   r.meta["hash"] = fmt::format("{:016x}", geometry_hash(q));
   r.meshes.quant = std::move(q);
-  r.meshes.fine = fine_mesh(m);
-  if (r.meta.contains("removed_backfaces")) remove_backface_copies(r.meshes.fine);
-  if (r.meta.contains("reoriented_faces")) orient_consistently(r.meshes.fine);
+  r.meshes.fine = fine_mesh(m, r.meshes.quant);
   return r;
 }
 

@@ -82,4 +82,36 @@ int64_t remove_backface_copies(QuantMesh& m) {
   return removed;
 }
 
+int64_t drop_nonmanifold_faces(QuantMesh& m) {
+  std::map<std::pair<int32_t, int32_t>, std::vector<int32_t>> edges;  // undirected -> faces
+  std::map<std::pair<int32_t, int32_t>, int> directed;
+  for (size_t f = 0; f < m.F.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      int32_t a = m.F[f][k], b = m.F[f][(k + 1) % 3];
+      edges[{std::min(a, b), std::max(a, b)}].push_back(int32_t(f));
+      ++directed[{a, b}];
+    }
+  std::vector<char> drop(m.F.size(), 0);
+  bool any = false;
+  for (auto& [e, faces] : edges)
+    if (faces.size() > 2 || (faces.size() == 2 && directed[{e.first, e.second}] != 1)) {
+      for (int32_t f : faces) drop[f] = 1;
+      any = true;
+    }
+  if (!any) {
+    std::map<int32_t, int> boundary_out;
+    for (auto& [d, n] : directed)
+      if (!directed.count({d.second, d.first})) ++boundary_out[d.first];
+    for (size_t f = 0; f < m.F.size(); ++f)
+      for (int32_t c : m.F[f])
+        if (auto it = boundary_out.find(c); it != boundary_out.end() && it->second > 1) drop[f] = 1;
+  }
+  std::vector<Face> kept;
+  for (size_t f = 0; f < m.F.size(); ++f)
+    if (!drop[f]) kept.push_back(m.F[f]);
+  const int64_t removed = int64_t(m.F.size() - kept.size());
+  m.F = std::move(kept);
+  return removed;
+}
+
 }  // namespace treemesh

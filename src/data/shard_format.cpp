@@ -4,11 +4,13 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 
 #include "treemesh/data/byte_reader.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/mesh/quantize.hpp"
 
 namespace treemesh {
 namespace {
@@ -103,36 +105,29 @@ uint32_t check_shard_header(std::string_view bytes, const std::string& where) {
   return r.u32("shard header");
 }
 
-QuantMesh fine_mesh(const Mesh& m) {
-  QuantMesh q;
-  q.bits = kFineBits;
-  std::map<IVec3, int32_t> index;  // ordered: the result does not depend on hashing
-  std::vector<int32_t> remap(m.V.size());
-  std::vector<IVec3> cells(m.V.size());
-  for (size_t i = 0; i < m.V.size(); ++i) {
+QuantMesh fine_mesh(const Mesh& m, const QuantMesh& q) {
+  std::map<IVec3, int32_t> cell_of;  // grid cell -> vertex of q
+  for (size_t i = 0; i < q.V.size(); ++i) cell_of.emplace(q.V[i], int32_t(i));
+  std::vector<std::array<double, 3>> sum(q.V.size(), {0, 0, 0});
+  std::vector<int64_t> count(q.V.size(), 0);
+  for (const Vec3& v : m.V) {
     IVec3 c;
-    for (int k = 0; k < 3; ++k)
-      c[k] = int32_t(std::clamp(std::nearbyint((m.V[i][k] + 0.5) * 65535.0), 0.0, 65535.0));
-    cells[i] = c;
+    for (int k = 0; k < 3; ++k) c[k] = quantize_coord(v[k], q.bits);
+    auto it = cell_of.find(c);
+    if (it == cell_of.end()) continue;  // a vertex whose faces were all dropped
+    for (int k = 0; k < 3; ++k) sum[it->second][k] += v[k];
+    ++count[it->second];
   }
-  std::vector<char> used(m.V.size(), 0);
-  for (const Face& f : m.F) {
-    const IVec3 &a = cells[f[0]], &b = cells[f[1]], &c = cells[f[2]];
-    if (a == b || b == c || a == c) continue;
-    for (int k = 0; k < 3; ++k) used[f[k]] = 1;
-  }
-  for (size_t i = 0; i < m.V.size(); ++i) {
-    if (!used[i]) continue;
-    auto [it, inserted] = index.emplace(cells[i], int32_t(q.V.size()));
-    if (inserted) q.V.push_back(cells[i]);
-    remap[i] = it->second;
-  }
-  for (const Face& f : m.F) {
-    const IVec3 &a = cells[f[0]], &b = cells[f[1]], &c = cells[f[2]];
-    if (a == b || b == c || a == c) continue;
-    q.F.push_back({remap[f[0]], remap[f[1]], remap[f[2]]});
-  }
-  return q;
+  QuantMesh fine;
+  fine.bits = kFineBits;
+  fine.F = q.F;
+  fine.V.resize(q.V.size());
+  for (size_t i = 0; i < q.V.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      const double v = count[i] ? sum[i][k] / double(count[i]) : dequantize_coord(q.V[i][k], q.bits);
+      fine.V[i][k] = int32_t(std::clamp(std::nearbyint((v + 0.5) * 65535.0), 0.0, 65535.0));
+    }
+  return fine;
 }
 
 Mesh fine_to_float(const QuantMesh& q) {

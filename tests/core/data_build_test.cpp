@@ -36,6 +36,8 @@ BuildOptions fixture_options(const fs::path& out) {
   o.max_faces = 1000;
   o.val_permille = 500;  // few families: send about half to val so both splits occur
   o.samples_per_shard = 3;
+  o.min_faces = 50;
+  o.drop_nonmanifold = 0;  // the repair has its own test below
   o.progress = false;
   return o;
 }
@@ -204,6 +206,24 @@ TEST_F(DatasetBuild, CorruptShardAndMissingManifestAreErrors) {
   EXPECT_THROW(Dataset::open(dir.string()), Error);
   fs::remove(dir / "manifest.json");
   EXPECT_THROW(Dataset::open(dir.string()), Error);
+  fs::remove_all(dir);
+}
+
+TEST(DatasetRepairBuild, DropNonManifoldKeepsTheFinnedBall) {
+  fs::path dir = temp_dir("repair");
+  BuildOptions o = fixture_options(dir);
+  o.drop_nonmanifold = 0.1;
+  BuildSummary s = build_dataset(o);
+  EXPECT_EQ(s.rejected.count("non-manifold"), 0u);
+  Dataset d = Dataset::open(dir.string());
+  bool found = false;
+  for (auto& m : d.manifest().at("samples"))
+    if (name_of(m.at("path")) == "finned_ball.obj") {
+      found = true;
+      EXPECT_EQ(m.at("dropped_nonmanifold_faces").get<int>(), 3);  // 2 ball faces + the fin
+      EXPECT_EQ(m.at("faces").get<int>(), 318);
+    }
+  EXPECT_TRUE(found);
   fs::remove_all(dir);
 }
 

@@ -21,12 +21,16 @@ struct BuildOptions {
   std::vector<std::string> inputs;  // SRC_DIR... (files are found recursively)
   std::string output;               // DATASET folder
   int bits = 7;
-  int64_t min_faces = 50, max_faces = 5500;  // after cleaning
+  int64_t min_faces = 20, max_faces = 5500;  // after cleaning
   bool projection_filter = true;
   int view_resolution = 128;
   double min_view_area = 0.01;         // reject when a silhouette fills less of its image
   double min_cluster_fraction = 0.02;  // clusters smaller than this share are ignored
   int max_clusters = 1;
+  // Repair: drop faces on non-manifold edges and vertices (up to 3 rounds; most come from
+  // parts that touch after 7-bit welding) when that removes at most this share of the
+  // faces; 0 = off (reject such meshes). Recorded per mesh as dropped_nonmanifold_faces.
+  double drop_nonmanifold = 0.1;
   bool dedup = true;
   double near_duplicate_iou = 0.95;    // same family, IoU >= this and faces within 10%
   int shard_index = 0, shard_count = 1;

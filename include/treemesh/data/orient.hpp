@@ -16,4 +16,10 @@ int64_t orient_consistently(QuantMesh& m);
 // were removed; the result needs clean_and_sort. [O(F log F)]
 int64_t remove_backface_copies(QuantMesh& m);
 
+// One round of the opt-in repair of `dataset build --drop-nonmanifold`: removes the faces on
+// edges that have more than two faces (parts that touch after welding) or, when there are
+// none, the faces around vertices with more than one boundary fan. Returns the number
+// removed; the result needs clean_and_sort and another check. [O(F log F)]
+int64_t drop_nonmanifold_faces(QuantMesh& m);
+
 }  // namespace treemesh

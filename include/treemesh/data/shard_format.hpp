@@ -9,7 +9,7 @@
 // where idx is u16 when the vertex count is <= 65535, else u32.
 // Why 16-bit rather than floats: the normalized mesh lives on [-0.5, 0.5]; 16 bits give a
 // step of 1.5e-5 (500 times finer than the 7-bit grid, 60 times finer than 10-bit) at 6
-// bytes per vertex, and welding at 16 bits removes the exact duplicates that UV seams leave.
+// bytes per vertex. The fine mesh shares the quantized mesh's faces (see fine_mesh).
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -36,8 +36,11 @@ std::string shard_header(uint32_t count);
 // Checks a shard's header; returns the record count. Throws Error.
 uint32_t check_shard_header(std::string_view bytes, const std::string& where);
 
-// The 16-bit normalized mesh of a float mesh that is already normalized. [O(V log V + F)]
-QuantMesh fine_mesh(const Mesh& normalized);
+// The 16-bit companion of a cleaned quantized mesh `q`: the same faces and vertex order, each
+// vertex at the mean of the normalized float positions that were welded into its grid cell.
+// Every repair done on `q` therefore holds for it too, and re-quantizing it at q.bits gives
+// `q` back (the mean of points in a cell lies in the cell). [O(V_float log V + F)]
+QuantMesh fine_mesh(const Mesh& normalized, const QuantMesh& q);
 
 // Float mesh of a 16-bit (or any-bit) quantized mesh on [-0.5, 0.5]. [O(V + F)]
 Mesh fine_to_float(const QuantMesh& fine);
