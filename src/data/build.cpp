@@ -26,7 +26,7 @@ namespace treemesh {
 namespace {
 using detail::MapResult;
 // Bumped whenever phase 1 changes what it produces, so old journals are not reused.
-constexpr int kPipelineRevision = 6;
+constexpr int kPipelineRevision = 7;
 
 nlohmann::json options_json(const BuildOptions& o) {
   return {{"bits", o.bits},

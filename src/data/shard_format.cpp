@@ -125,7 +125,13 @@ QuantMesh fine_mesh(const Mesh& m, const QuantMesh& q) {
   for (size_t i = 0; i < q.V.size(); ++i)
     for (int k = 0; k < 3; ++k) {
       const double v = count[i] ? sum[i][k] / double(count[i]) : dequantize_coord(q.V[i][k], q.bits);
-      fine.V[i][k] = int32_t(std::clamp(std::nearbyint((v + 0.5) * 65535.0), 0.0, 65535.0));
+      int32_t f = int32_t(std::clamp(std::nearbyint((v + 0.5) * 65535.0), 0.0, 65535.0));
+      // 16-bit rounding can cross a cell boundary: step toward the cell until it is inside,
+      // so that re-quantizing the fine mesh gives q exactly
+      const int32_t cell = q.V[i][k];
+      for (int step = 0; step < 64 && quantize_coord(f / 65535.0 - 0.5, q.bits) != cell; ++step)
+        f += quantize_coord(f / 65535.0 - 0.5, q.bits) < cell ? 1 : -1;
+      fine.V[i][k] = std::clamp(f, 0, 65535);
     }
   return fine;
 }

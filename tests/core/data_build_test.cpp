@@ -105,10 +105,11 @@ TEST_F(DatasetBuild, SplitsLicencesAndSamplesLoad) {
     Traversal t = encode_traversal(m.quant);
     EXPECT_EQ(int64_t(t.components.size()), s.components);
     EXPECT_EQ(2 * s.faces + 4 * s.components + 1, s.sequence_length);
-    // the 16-bit mesh re-quantizes to (almost exactly) the stored 7-bit mesh
+    // the 16-bit mesh has the same faces and re-quantizes to the stored 7-bit vertices
+    EXPECT_EQ(m.fine.F, m.quant.F);
     Mesh f = d.load_float(s.index);
-    QuantMesh again = quantize_and_clean(f, 7);
-    EXPECT_NEAR(double(again.F.size()), double(s.faces), 0.02 * s.faces);
+    for (size_t v = 0; v < f.V.size(); ++v)
+      for (int k = 0; k < 3; ++k) ASSERT_EQ(quantize_coord(f.V[v][k], 7), m.quant.V[v][k]);
   }
   EXPECT_EQ(d.split("eval").size(), 2u);
   EXPECT_FALSE(d.split("train").empty());
