@@ -278,8 +278,10 @@ std::string format_summary(const BuildSummary& s) {
     auto get = [&](const char* k) { auto it = m.find(k); return it == m.end() ? int64_t(0) : it->second; };
     out += fmt::format("{:<12} {:>8} {:>8} {:>8} {:>8}\n", src, get("train"), get("val"), get("eval"), t);
   }
-  out += fmt::format("{:<12} {:>8} {:>8} {:>8} {:>8}\n", "all", tot["train"], tot["val"], tot["eval"],
-                     tot["train"] + tot["val"] + tot["eval"]);
+  int64_t all = 0;
+  for (auto& [sp, n] : tot) all += n;
+  out += fmt::format("{:<12} {:>8} {:>8} {:>8} {:>8}{}\n", "all", tot["train"], tot["val"], tot["eval"], all,
+                     tot.count("unassigned") ? " (shard: split at merge)" : "");
   return out;
 }
 
