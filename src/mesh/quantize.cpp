@@ -4,11 +4,9 @@
 #include <algorithm>
 #include <cfenv>
 #include <cmath>
-#include <numeric>
-#include <unordered_map>
-#include <unordered_set>
 
 #include "treemesh/error.hpp"
+#include "treemesh/util/flat_hash.hpp"
 
 namespace treemesh {
 namespace {
@@ -83,33 +81,28 @@ QuantMesh clean_and_sort(const QuantMesh& in, CleanReport* report) {
   rep.input_faces = static_cast<int64_t>(in.F.size());
 
   // 1. Weld vertices on the same grid cell (first occurrence wins the index).
-  std::unordered_map<uint64_t, int32_t> cell;
-  cell.reserve(in.V.size() * 2);
+  if (in.V.size() >= (1u << 21)) fail("meshes with more than {} vertices are not supported", (1u << 21) - 1);
+  FlatHashMap64 cell(in.V.size());
   std::vector<int32_t> weld(in.V.size());
   std::vector<IVec3> welded;
   welded.reserve(in.V.size());
   for (size_t i = 0; i < in.V.size(); ++i) {
-    auto [it, inserted] = cell.emplace(pack3(in.V[i][0], in.V[i][1], in.V[i][2]),
-                                       static_cast<int32_t>(welded.size()));
+    auto [id, inserted] = cell.emplace(pack3(in.V[i][0], in.V[i][1], in.V[i][2]), static_cast<int32_t>(welded.size()));
     if (inserted) welded.push_back(in.V[i]);
-    weld[i] = it->second;
+    weld[i] = id;
   }
 
   // 2. Drop degenerate faces, then exact duplicates (same cyclic order; first one kept).
   std::vector<Face> faces;
   faces.reserve(in.F.size());
-  std::unordered_set<uint64_t> seen;
-  seen.reserve(in.F.size() * 2);
+  FlatHashMap64 seen(in.F.size());
   for (const Face& f0 : in.F) {
     Face f{weld[f0[0]], weld[f0[1]], weld[f0[2]]};
     if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) {
       ++rep.degenerate_faces;
       continue;
     }
-    int r = 0;  // rotation that puts the smallest index first: one key per cyclic order
-    if (f[1] < f[r]) r = 1;
-    if (f[2] < f[r]) r = 2;
-    if (!seen.insert(pack3(f[r], f[(r + 1) % 3], f[(r + 2) % 3])).second) {
+    if (!seen.insert(cyclic_face_key(f[0], f[1], f[2]))) {
       ++rep.duplicate_faces;
       continue;
     }
@@ -126,12 +119,16 @@ QuantMesh clean_and_sort(const QuantMesh& in, CleanReport* report) {
     if (used[i]) order.push_back(static_cast<int32_t>(i));
   rep.merged_vertices = rep.input_vertices - static_cast<int64_t>(welded.size());
   rep.unreferenced_vertices = static_cast<int64_t>(welded.size() - order.size());
-  std::sort(order.begin(), order.end(), [&](int32_t a, int32_t b) {
-    const IVec3 &p = welded[a], &r = welded[b];
-    if (p[2] != r[2]) return p[2] < r[2];
-    if (p[1] != r[1]) return p[1] < r[1];
-    return p[0] < r[0];
-  });
+  // Grid positions are unique after welding, so sorting packed (z, y, x, index) words gives
+  // the (z, y, x) order with no ties; 30 + 21 bits fit in one word.
+  std::vector<uint64_t> vkeys(order.size());
+  for (size_t i = 0; i < order.size(); ++i) {
+    const IVec3& p = welded[order[i]];
+    vkeys[i] = (((static_cast<uint64_t>(p[2]) << 20) | (static_cast<uint64_t>(p[1]) << 10) | static_cast<uint64_t>(p[0])) << 21) |
+               static_cast<uint64_t>(order[i]);
+  }
+  std::sort(vkeys.begin(), vkeys.end());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int32_t>(vkeys[i] & ((1u << 21) - 1));
   std::vector<int32_t> rank(welded.size(), -1);
   QuantMesh out;
   out.bits = in.bits;
@@ -143,19 +140,20 @@ QuantMesh clean_and_sort(const QuantMesh& in, CleanReport* report) {
   for (auto& f : faces)
     for (int32_t& c : f) c = rank[c];
 
-  // 5. Sort faces by (c2, c1, c0) (stable, as numpy's lexsort), then rotate to (c2, c0, c1).
-  std::vector<int32_t> fo(faces.size());
-  std::iota(fo.begin(), fo.end(), 0);
-  std::stable_sort(fo.begin(), fo.end(), [&](int32_t a, int32_t b) {
-    const Face &p = faces[a], &r = faces[b];
-    if (p[2] != r[2]) return p[2] < r[2];
-    if (p[1] != r[1]) return p[1] < r[1];
-    return p[0] < r[0];
-  });
+  // 5. Sort faces by (c2, c1, c0), then rotate each to (c2, c0, c1). Duplicates are gone, so
+  // keys are unique and sorting packed words equals numpy's stable lexsort.
+  std::vector<uint64_t> fkeys(faces.size());
+  for (size_t i = 0; i < faces.size(); ++i) {
+    const Face& f = faces[i];
+    fkeys[i] = (static_cast<uint64_t>(f[2]) << 42) | (static_cast<uint64_t>(f[1]) << 21) | static_cast<uint64_t>(f[0]);
+  }
+  std::sort(fkeys.begin(), fkeys.end());
   out.F.resize(faces.size());
-  for (size_t i = 0; i < fo.size(); ++i) {
-    const Face& f = faces[fo[i]];
-    out.F[i] = {f[2], f[0], f[1]};
+  constexpr uint64_t m21 = (1u << 21) - 1;
+  for (size_t i = 0; i < fkeys.size(); ++i) {
+    const auto c2 = static_cast<int32_t>(fkeys[i] >> 42), c1 = static_cast<int32_t>((fkeys[i] >> 21) & m21),
+               c0 = static_cast<int32_t>(fkeys[i] & m21);
+    out.F[i] = {c2, c0, c1};
   }
   if (report) *report = rep;
   return out;
