@@ -181,10 +181,11 @@ torch::Tensor DecoderImpl::forward(const torch::Tensor& input, int64_t prefix_le
     auto q = split_heads(a->to_q->forward(h), heads);
     auto k = split_heads(a->to_k->forward(h), heads);
     auto v = split_heads(a->to_v->forward(h), heads);
-    auto scores = torch::matmul(q, k.transpose(-1, -2)).to(torch::kFloat) * scale;
+    // attention in fp32: CPU bf16 batched matmul is a slow reference kernel in LibTorch 1.13
+    auto scores = torch::matmul(q.to(torch::kFloat), k.to(torch::kFloat).transpose(-1, -2)) * scale;
     scores.masked_fill_(blocked, -std::numeric_limits<float>::infinity());
-    auto attn = torch::softmax(scores, -1).to(v.scalar_type());
-    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v)));
+    auto attn = torch::softmax(scores, -1);
+    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v.to(torch::kFloat))).to(x.scalar_type()));
     auto& f = ff_layers[l];
     x = x + f->fn->ff->forward(f->norms->norm->forward(x));
   }
@@ -206,9 +207,9 @@ void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
     cache.k[l].narrow(2, 0, P).copy_(k);
     cache.v[l].narrow(2, 0, P).copy_(v);
     if (l + 1 == attn_layers.size()) break;  // the last layer's outputs are not needed
-    auto scores = torch::matmul(q, k.transpose(-1, -2)).to(torch::kFloat) * scale;
-    auto attn = torch::softmax(scores, -1).to(v.scalar_type());
-    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v)));
+    auto scores = torch::matmul(q.to(torch::kFloat), k.to(torch::kFloat).transpose(-1, -2)) * scale;
+    auto attn = torch::softmax(scores, -1);
+    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v.to(torch::kFloat))).to(x.scalar_type()));
     auto& f = ff_layers[l];
     x = x + f->fn->ff->forward(f->norms->norm->forward(x));
   }
@@ -269,9 +270,10 @@ torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int6
     cache.v[l].narrow(2, slot, 1).copy_(v);
     auto keys = cache.k[l].narrow(2, 0, slot + 1);    // [1, H, slot+1, h] view, no copy
     auto values = cache.v[l].narrow(2, 0, slot + 1);
-    auto scores = torch::matmul(q, keys.transpose(-1, -2)).to(torch::kFloat) * scale;
-    auto attn = torch::softmax(scores, -1).to(values.scalar_type());
-    auto out = torch::matmul(attn, values).reshape({1, 1, heads * head_dim});
+    // the cache is fp32 (KVCache::allocate), so attention runs on fast fp32 kernels
+    auto scores = torch::matmul(q.to(torch::kFloat), keys.transpose(-1, -2)) * scale;
+    auto attn = torch::softmax(scores, -1);
+    auto out = torch::matmul(attn, values).reshape({1, 1, heads * head_dim}).to(x.scalar_type());
     x = x + decode_linear(a->to_out, out);
     auto& f = ff_layers[l];
     auto& ff = f->fn->ff;
@@ -379,6 +381,7 @@ void KVCache::allocate(int64_t layers, int64_t heads, int64_t head_dim, int64_t 
                        torch::TensorOptions options) {
   k.clear();
   v.clear();
+  options = options.dtype(torch::kFloat);  // fp32 K/V whatever the weights' dtype (see step)
   for (int64_t l = 0; l < layers; ++l) {
     k.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));
     v.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));
