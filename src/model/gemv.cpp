@@ -3,6 +3,8 @@
 
 #include <immintrin.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 namespace treemesh {
@@ -101,7 +103,44 @@ __attribute__((target("avx512f"))) void fp32_rows(void* ctx, int64_t begin, int6
   }
 }
 
+struct AttendJob {
+  const float *K, *V, *q;
+  float *out, *scratch;
+  int64_t capacity, len, width;
+  float scale;
+};
+
+void attend_heads(void* ctx, int64_t begin, int64_t end) {
+  auto& j = *static_cast<AttendJob*>(ctx);
+  for (int64_t h = begin; h < end; ++h) {
+    const float* K = j.K + h * j.capacity * j.width;
+    const float* V = j.V + h * j.capacity * j.width;
+    const float* q = j.q + h * j.width;
+    float* p = j.scratch + h * j.len;
+    float* o = j.out + h * j.width;
+    F32Job g{K, q, nullptr, p, j.width};
+    fp32_rows(&g, 0, j.len);  // scores
+    float m = -INFINITY;
+    for (int64_t t = 0; t < j.len; ++t) m = std::max(m, p[t] *= j.scale);
+    double total = 0;
+    for (int64_t t = 0; t < j.len; ++t) total += (p[t] = std::exp(p[t] - m));
+    const float inv = float(1.0 / total);
+    for (int64_t d = 0; d < j.width; ++d) o[d] = 0.f;
+    for (int64_t t = 0; t < j.len; ++t) {
+      const float w = p[t] * inv;
+      const float* v = V + t * j.width;
+      for (int64_t d = 0; d < j.width; ++d) o[d] += w * v[d];  // vectorized by the compiler
+    }
+  }
+}
+
 }  // namespace
+
+void attend_one_fp32(const float* K, const float* V, const float* q, float* out, float* scratch, int64_t heads,
+                     int64_t capacity, int64_t len, int64_t width, float scale, RowSplitter split) {
+  AttendJob j{K, V, q, out, scratch, capacity, len, width, scale};
+  split(heads, &j, attend_heads);
+}
 
 bool gemv_available_fp32() { return __builtin_cpu_supports("avx512f"); }
 bool gemv_available_bf16() { return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bf16"); }

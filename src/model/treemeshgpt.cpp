@@ -268,12 +268,24 @@ torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int6
     auto v = decode_linear(a->to_v, h).view({1, heads, 1, head_dim});
     cache.k[l].narrow(2, slot, 1).copy_(k);
     cache.v[l].narrow(2, slot, 1).copy_(v);
-    auto keys = cache.k[l].narrow(2, 0, slot + 1);    // [1, H, slot+1, h] view, no copy
-    auto values = cache.v[l].narrow(2, 0, slot + 1);
-    // the cache is fp32 (KVCache::allocate), so attention runs on fast fp32 kernels
-    auto scores = torch::matmul(q.to(torch::kFloat), keys.transpose(-1, -2)) * scale;
-    auto attn = torch::softmax(scores, -1);
-    auto out = torch::matmul(attn, values).reshape({1, 1, heads * head_dim}).to(x.scalar_type());
+    torch::Tensor out;
+    if (g_fast_gemv && x.device().is_cpu() && gemv_available_fp32()) {
+      // straight over the cache rows [0, slot]: no copies, no per-head matmul dispatch
+      auto qf = q.to(torch::kFloat).contiguous();
+      auto of = torch::empty({1, 1, heads * head_dim}, qf.options());
+      auto scratch = torch::empty({heads * (slot + 1)}, qf.options());
+      attend_one_fp32(cache.k[l].data_ptr<float>(), cache.v[l].data_ptr<float>(), qf.data_ptr<float>(),
+                      of.data_ptr<float>(), scratch.data_ptr<float>(), heads, cache.capacity, slot + 1, head_dim,
+                      float(scale), [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+                        at::parallel_for(0, rows, 1, [&](int64_t b, int64_t e) { body(ctx, b, e); });
+                      });
+      out = of.to(x.scalar_type());
+    } else {
+      auto keys = cache.k[l].narrow(2, 0, slot + 1);  // [1, H, slot+1, h] view, no copy
+      auto values = cache.v[l].narrow(2, 0, slot + 1);
+      auto scores = torch::matmul(q.to(torch::kFloat), keys.transpose(-1, -2)) * scale;
+      out = torch::matmul(torch::softmax(scores, -1), values).reshape({1, 1, heads * head_dim}).to(x.scalar_type());
+    }
     x = x + decode_linear(a->to_out, out);
     auto& f = ff_layers[l];
     auto& ff = f->fn->ff;

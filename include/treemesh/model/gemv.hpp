@@ -20,4 +20,11 @@ void gemv_bf16(const uint16_t* W, const uint16_t* x, const uint16_t* b, uint16_t
                RowSplitter split);
 void gemv_fp32(const float* W, const float* x, const float* b, float* y, int64_t out, int64_t in, RowSplitter split);
 
+// Single-query attention of one layer over an fp32 cache: per head hh, scores = K_hh q_hh *
+// scale, softmax, out_hh = sum_j p_j V_hh[j]. K, V: [heads, capacity, width] (rows [0, len)
+// used); q, out: [heads * width]; scratch: [heads * len]. Heads split over the threads.
+// [O(heads * len * width)]
+void attend_one_fp32(const float* K, const float* V, const float* q, float* out, float* scratch, int64_t heads,
+                     int64_t capacity, int64_t len, int64_t width, float scale, RowSplitter split);
+
 }  // namespace treemesh
