@@ -2,6 +2,8 @@
 // treemesh generations from --pred-dir, written by the generator), evaluates everything, and
 // writes a report folder: report.md, report.json, meshes/, renders/, view/, index.html.
 // Resumable: meshes already in meshes/ are reused.
+#include <cstdlib>
+#include <fmt/format.h>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -25,14 +27,21 @@ const bool registered = cli::add_command(
     [](CLI::App& sub) {
       struct Args {
         std::vector<std::string> refs;
-        std::string out, pred_dir, baselines = "decimate,poisson,hull";
+        std::string out, pred_dir, model, baselines = "decimate,poisson,hull";
         int64_t faces = 0, points = 100000;
+        int samples = 1;
+        uint64_t seed = 0;
+        bool best_of_n = false;
       };
       auto a = std::make_shared<Args>();
       sub.add_option("refs", a->refs, "reference meshes")->required();
       sub.add_option("--out", a->out, "report folder")->required();
       sub.add_option("--pred-dir", a->pred_dir, "generated meshes NAME.obj (method 'treemesh'), e.g. from treemesh generate");
       sub.add_option("--baselines", a->baselines, "comma-separated: decimate,poisson,ball-pivot,hull")->capture_default_str();
+      sub.add_option("--model", a->model, "generate with this model (treemesh generate, one process per sample)");
+      sub.add_option("--samples", a->samples, "generations per mesh (seeds SEED..SEED+N-1)")->capture_default_str();
+      sub.add_option("--seed", a->seed, "first seed")->capture_default_str();
+      sub.add_flag("--best-of-n", a->best_of_n, "keep only the generation with the lowest CD (the paper's best-of-N)");
       sub.add_option("--faces", a->faces, "face budget (default: each reference's face count)");
       sub.add_option("--points", a->points, "Chamfer samples per mesh")->capture_default_str();
       return [a] {
@@ -59,6 +68,35 @@ const bool registered = cli::add_command(
             fs::path p = fs::path(a->pred_dir) / (name + ".obj");
             if (fs::exists(p)) candidates.push_back({"treemesh", read_mesh(p.string())});
             else std::fprintf(stderr, "  no generation %s\n", p.string().c_str());
+          }
+          if (!a->model.empty()) {
+            // Each generation is its own `treemesh generate` process (the model lives in the
+            // LibTorch half); existing outputs are reused, so an interrupted run resumes.
+            std::vector<NamedMesh> gens;
+            for (int k = 0; k < a->samples; ++k) {
+              fs::path g = out / "meshes" / fmt::format("{}.treemesh.s{}.obj", name, a->seed + k);
+              if (!fs::exists(g)) {
+                std::string cmd = fmt::format("'{}' generate '{}' -o '{}' --model '{}' --seed {} -q",
+                                              fs::read_symlink("/proc/self/exe").string(), a->refs[i], g.string(),
+                                              a->model, a->seed + k);
+                if (std::system(cmd.c_str()) != 0) fail("{}: generation failed: {}", a->refs[i], cmd);
+              }
+              gens.push_back({a->samples == 1 ? std::string("treemesh") : fmt::format("treemesh.s{}", a->seed + k),
+                              read_mesh(g.string())});
+            }
+            if (a->best_of_n && gens.size() > 1) {
+              size_t best = 0;
+              double best_cd = 1e300;
+              for (size_t k = 0; k < gens.size(); ++k) {
+                double cd = evaluate_pair(gens[k].mesh, ref, {.points = a->points}).chamfer;
+                if (cd < best_cd) best_cd = cd, best = k;
+              }
+              NamedMesh b = std::move(gens[best]);
+              b.name = fmt::format("treemesh best-of-{}", gens.size());
+              gens.clear();
+              gens.push_back(std::move(b));
+            }
+            for (auto& g : gens) candidates.push_back(std::move(g));
           }
           for (BaselineKind k : kinds) {
             fs::path path = out / "meshes" / (name + "." + to_string(k) + ".obj");

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <unordered_map>
 
+#include "treemesh/data/game_formats.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 
@@ -107,6 +108,14 @@ Mesh read_mesh(const std::string& path) {
   if (::stat(path.c_str(), &st) != 0) fail("{}: cannot open: {}", path, std::strerror(errno));
   if (S_ISDIR(st.st_mode)) fail("{}: is a directory, not a mesh file", path);
   if (st.st_size == 0) fail("{}: empty file", path);
+  {
+    Mesh game;  // 0 A.D. .pmd, SuperTuxKart .spm, MegaGlest .g3d: our own readers
+    if (read_game_mesh(path, game)) {
+      if (game.F.empty()) fail("{}: no triangles", path);
+      validate(game);
+      return game;
+    }
+  }
   check_declared_counts(path, static_cast<uint64_t>(st.st_size));
 
   Assimp::Importer importer;

@@ -8,7 +8,9 @@
 namespace treemesh {
 
 // Reads every mesh of the scene in `path`, applies node transforms, triangulates polygons,
-// and merges them into one Mesh (vertices are not welded here; see clean_and_sort).
+// and merges them into one Mesh; vertices with exactly the same position are welded (grid
+// welding is clean_and_sort's). .pmd / .spm / .g3d go to the game readers (data/), which
+// convert to Z up; assimp formats keep their file's axes, as the reference does.
 // Throws Error: "PATH: cannot read: REASON", "PATH: no triangles", "PATH: vertex 12 is NaN".
 // [O(file size)]
 Mesh read_mesh(const std::string& path);
