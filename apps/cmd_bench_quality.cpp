@@ -27,7 +27,7 @@ const bool registered = cli::add_command(
     [](CLI::App& sub) {
       struct Args {
         std::vector<std::string> refs;
-        std::string out, pred_dir, model, baselines = "decimate,poisson,hull";
+        std::string out, pred_dir, model, gen_args, baselines = "decimate,poisson,hull";
         int64_t faces = 0, points = 100000;
         int samples = 1;
         uint64_t seed = 0;
@@ -39,6 +39,7 @@ const bool registered = cli::add_command(
       sub.add_option("--pred-dir", a->pred_dir, "generated meshes NAME.obj (method 'treemesh'), e.g. from treemesh generate");
       sub.add_option("--baselines", a->baselines, "comma-separated: decimate,poisson,ball-pivot,hull")->capture_default_str();
       sub.add_option("--model", a->model, "generate with this model (treemesh generate, one process per sample)");
+      sub.add_option("--gen-args", a->gen_args, "extra options for treemesh generate, e.g. \"--max-faces 2000 --paper\"");
       sub.add_option("--samples", a->samples, "generations per mesh (seeds SEED..SEED+N-1)")->capture_default_str();
       sub.add_option("--seed", a->seed, "first seed")->capture_default_str();
       sub.add_flag("--best-of-n", a->best_of_n, "keep only the generation with the lowest CD (the paper's best-of-N)");
@@ -76,9 +77,9 @@ const bool registered = cli::add_command(
             for (int k = 0; k < a->samples; ++k) {
               fs::path g = out / "meshes" / fmt::format("{}.treemesh.s{}.obj", name, a->seed + k);
               if (!fs::exists(g)) {
-                std::string cmd = fmt::format("'{}' generate '{}' -o '{}' --model '{}' --seed {} -q",
+                std::string cmd = fmt::format("'{}' generate '{}' -o '{}' --model '{}' --seed {} -q {}",
                                               fs::read_symlink("/proc/self/exe").string(), a->refs[i], g.string(),
-                                              a->model, a->seed + k);
+                                              a->model, a->seed + k, a->gen_args);
                 if (std::system(cmd.c_str()) != 0) fail("{}: generation failed: {}", a->refs[i], cmd);
               }
               gens.push_back({a->samples == 1 ? std::string("treemesh") : fmt::format("treemesh.s{}", a->seed + k),
@@ -98,13 +99,20 @@ const bool registered = cli::add_command(
             }
             for (auto& g : gens) candidates.push_back(std::move(g));
           }
+          // Baselines get the generated mesh's face count (the "same face count"),
+          // unless --faces is given; with no generation, the reference's.
+          const int64_t budget = a->faces > 0 ? a->faces
+                                 : candidates.empty() ? 0
+                                                      : static_cast<int64_t>(candidates.front().mesh.F.size());
           for (BaselineKind k : kinds) {
-            fs::path path = out / "meshes" / (name + "." + to_string(k) + ".obj");
+            fs::path path = out / "meshes" /
+                            (budget > 0 ? fmt::format("{}.{}.f{}.obj", name, to_string(k), budget)
+                                        : name + "." + to_string(k) + ".obj");
             Mesh m;
             if (fs::exists(path)) {
               m = read_mesh(path.string());
             } else {
-              m = run_baseline(k, ref, {.faces = a->faces});
+              m = run_baseline(k, ref, {.faces = budget});
               write_mesh(m, path.string());
             }
             candidates.push_back({to_string(k), std::move(m)});
