@@ -1,0 +1,60 @@
+#pragma once
+// Every setting of a training run. A run folder holds the effective config as config.json;
+// `treemesh train --config FILE` reads one, command-line flags override it, and --resume
+// reads the run's own copy. No LibTorch here.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "treemesh/model/model_config.hpp"
+
+namespace treemesh {
+
+struct TrainConfig {
+  // data
+  std::string data;                  // a built dataset folder (dataset build)
+  std::vector<std::string> files;    // or: mesh files (tests, memorization)
+  std::string train_split = "train", val_split = "val";
+  int64_t max_faces = 5500;          // samples above this (after cleaning) are skipped
+  int64_t min_faces = 1;
+  int64_t max_samples = 0;           // use only the first N usable training samples (0 = all)
+  bool augment = true;
+  double noise_probability = 0.5;
+  // model
+  std::string preset = "small";
+  ModelConfig model = model_preset("small");  // from preset, then the "model" object
+  // optimization
+  int64_t steps = 1000;              // optimizer steps
+  int64_t batch = 1;                 // samples per micro-batch per process
+  int64_t accumulate = 1;            // micro-batches per optimizer step
+  double lr = 1e-4, min_lr = 1e-5;   // peak and final learning rate
+  std::string schedule = "cosine";   // "constant" (reference) or "cosine" after warm-up
+  int64_t warmup = 100;              // linear warm-up steps
+  double beta1 = 0.9, beta2 = 0.99, weight_decay = 0.01, eps = 1e-8;
+  double clip = 0.5;                 // gradient-norm clip (<= 0: off)
+  bool bf16 = true;                  // bf16 autocast for the forward
+  uint64_t seed = 0;
+  // bookkeeping
+  int64_t checkpoint_every = 100, val_every = 100, val_samples = 16;
+  int64_t keep_checkpoints = 2;
+  int loader_threads = 1, prefetch = 8, threads = 2;
+  bool progress = true;
+
+  int64_t samples_per_step(int world) const { return batch * accumulate * world; }
+};
+
+// JSON with every field ("model" holds the ModelConfig). [O(1)]
+std::string train_config_to_json(const TrainConfig& c);
+// Applies the fields present in `json` over `base` (a "preset" field resets the model to the
+// preset before "model" is applied). Throws Error "WHERE: train config: ..." naming the
+// field for unknown keys, wrong types or out-of-range values. [O(size)]
+TrainConfig train_config_from_json(const std::string& json, const std::string& where,
+                                   TrainConfig base = {});
+// Throws Error naming the first unusable setting. [O(1)]
+void validate(const TrainConfig& c);
+
+// Learning rate at optimizer step `step` (0-based): linear warm-up to lr, then constant or
+// cosine to min_lr at `steps`. [O(1)]
+double learning_rate(const TrainConfig& c, int64_t step);
+
+}  // namespace treemesh

@@ -1,0 +1,486 @@
+// The training loop (see trainer.hpp for the run folder layout).
+#include "treemesh/train/trainer.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <ATen/autocast_mode.h>
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/io.hpp"
+#include "treemesh/model/training_forward.hpp"
+#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/train/distributed.hpp"
+#include "treemesh/train/loss_plot.hpp"
+#include "treemesh/train/sample_loader.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace treemesh {
+
+namespace {
+
+// bf16 autocast on CPU for the forward only (backward follows the recorded casts).
+class AutocastScope {
+ public:
+  explicit AutocastScope(bool on) : on_(on) {
+    if (!on_) return;
+    at::autocast::set_cpu_enabled(true);
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    at::autocast::increment_nesting();
+  }
+  ~AutocastScope() {
+    if (!on_) return;
+    if (at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
+    at::autocast::set_cpu_enabled(false);
+  }
+
+ private:
+  bool on_;
+};
+
+TrainingExample to_example(PreparedSample&& s) {
+  TrainingExample e;
+  e.sequence = std::move(s.sequence);
+  e.vertices = std::move(s.vertices);
+  e.points = std::move(s.points);
+  return e;
+}
+
+// Loss sums of a set of micro-batches, turned into means over all counted positions.
+struct LossSums {
+  double z = 0, y = 0, x = 0, latent = 0;  // z*pos, (y)*vpos, (x)*vpos, latent_l2*B
+  double pos = 0, vpos = 0, samples = 0;
+  void add(const LossParts& p, int64_t batch) {
+    z += p.z.item<double>() * double(p.positions);
+    y += p.y.item<double>() * double(p.vertex_positions);
+    x += p.x.item<double>() * double(p.vertex_positions);
+    latent += p.latent_l2.item<double>() * double(batch);
+    pos += double(p.positions), vpos += double(p.vertex_positions), samples += double(batch);
+  }
+  void all_reduce(ProcessGroup* g) {
+    if (!g) return;
+    std::vector<torch::Tensor> t{torch::tensor({z, y, x, latent, pos, vpos, samples}, torch::kDouble)};
+    g->all_reduce_sum(t);
+    auto a = t[0].accessor<double, 1>();
+    z = a[0], y = a[1], x = a[2], latent = a[3], pos = a[4], vpos = a[5], samples = a[6];
+  }
+  double mz() const { return z / std::max(1.0, pos); }
+  double my() const { return y / std::max(1.0, vpos); }
+  double mx() const { return x / std::max(1.0, vpos); }
+  double ce() const { return mz() + my() + mx(); }
+};
+
+std::string pad_step(int64_t step) { return fmt::format("step-{:08d}", step); }
+
+void fsync_file(const fs::path& p) {
+  FILE* f = std::fopen(p.c_str(), "rb");
+  if (!f) return;
+  ::fsync(fileno(f));
+  std::fclose(f);
+}
+
+struct RunState {
+  int64_t step = 0;
+  int64_t samples_per_step = 0;
+  int world = 1;
+  uint64_t seed = 0;
+};
+
+void save_checkpoint(const fs::path& out, int64_t step, TreeMeshGPT& model, torch::optim::AdamW& opt,
+                     const TrainConfig& cfg, int world) {
+  const fs::path dir = out / "checkpoints";
+  fs::create_directories(dir);
+  const fs::path tmp = dir / fmt::format(".tmp-{}-{}", pad_step(step), ::getpid());
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  {
+    torch::serialize::OutputArchive a;
+    model->save(a);
+    a.save_to((tmp / "model.pt").string());
+  }
+  {
+    torch::serialize::OutputArchive a;
+    opt.save(a);
+    a.save_to((tmp / "optimizer.pt").string());
+  }
+  {
+    torch::serialize::OutputArchive a;
+    a.write("cpu_rng_state", at::detail::getDefaultCPUGenerator().get_state());
+    a.save_to((tmp / "rng.pt").string());
+  }
+  json st;
+  st["step"] = step;
+  st["samples_per_step"] = cfg.samples_per_step(world);
+  st["world"] = world;
+  st["seed"] = cfg.seed;
+  st["samples_seen"] = step * cfg.samples_per_step(world);
+  st["model"] = json::parse(config_to_json(cfg.model));
+  write_file_atomic((tmp / "state.json").string(), st.dump(2) + "\n");
+  for (auto* f : {"model.pt", "optimizer.pt", "rng.pt"}) fsync_file(tmp / f);
+  const fs::path final_dir = dir / pad_step(step);
+  fs::remove_all(final_dir);
+  fs::rename(tmp, final_dir);
+  json ptr;
+  ptr["step"] = step;
+  ptr["dir"] = (fs::path("checkpoints") / pad_step(step)).string();
+  write_file_atomic((out / "checkpoint.json").string(), ptr.dump() + "\n");
+  // keep the newest `keep_checkpoints` complete folders
+  std::vector<fs::path> all;
+  for (auto& e : fs::directory_iterator(dir))
+    if (e.is_directory() && e.path().filename().string().rfind("step-", 0) == 0) all.push_back(e.path());
+  std::sort(all.begin(), all.end());
+  for (size_t i = 0; i + size_t(cfg.keep_checkpoints) < all.size(); ++i) fs::remove_all(all[i]);
+}
+
+void load_checkpoint(const fs::path& ckpt, TreeMeshGPT& model, torch::optim::AdamW& opt, const TrainConfig& cfg,
+                     int world, int64_t& step) {
+  json st;
+  try {
+    st = json::parse(read_file((ckpt / "state.json").string()));
+    step = st.at("step").get<int64_t>();
+    if (config_from_json(st.at("model").dump(), ckpt.string()) != cfg.model)
+      fail("{}: checkpoint model config differs from the run's config", ckpt.string());
+    if (st.at("samples_per_step").get<int64_t>() != cfg.samples_per_step(world))
+      fail("{}: checkpoint was written with {} samples per step, this run has {} (batch x accumulate x world)",
+           ckpt.string(), st.at("samples_per_step").get<int64_t>(), cfg.samples_per_step(world));
+  } catch (const json::exception& e) {
+    fail("{}/state.json: {}", ckpt.string(), e.what());
+  }
+  try {
+    torch::serialize::InputArchive a;
+    a.load_from((ckpt / "model.pt").string());
+    model->load(a);
+    torch::serialize::InputArchive o;
+    o.load_from((ckpt / "optimizer.pt").string());
+    opt.load(o);
+    torch::serialize::InputArchive r;
+    r.load_from((ckpt / "rng.pt").string());
+    torch::Tensor rng;
+    r.read("cpu_rng_state", rng);
+    at::detail::getDefaultCPUGenerator().set_state(rng);
+  } catch (const c10::Error& e) {
+    fail("{}: cannot load checkpoint: {}", ckpt.string(), e.what_without_backtrace());
+  }
+}
+
+json step_json(const StepRecord& r) {
+  json j;
+  j["type"] = "train";
+  j["step"] = r.step;
+  j["loss"] = r.loss;
+  j["z"] = r.z;
+  j["y"] = r.y;
+  j["x"] = r.x;
+  j["latent_l2"] = r.latent_l2;
+  j["lr"] = r.lr;
+  j["grad_norm"] = r.grad_norm;
+  j["tokens"] = r.tokens;
+  j["tokens_per_s"] = r.tokens_per_s;
+  j["seconds"] = r.seconds;
+  j["loader_wait_s"] = r.wait_seconds;
+  return j;
+}
+
+json val_json(const ValRecord& r) {
+  json j;
+  j["type"] = "val";
+  j["step"] = r.step;
+  j["loss"] = r.loss;
+  j["z"] = r.z;
+  j["y"] = r.y;
+  j["x"] = r.x;
+  j["samples"] = r.samples;
+  return j;
+}
+
+// Keeps the log lines up to `step` (a resumed run rewrites what came after its checkpoint).
+void truncate_log(const fs::path& log, int64_t step) {
+  if (!fs::exists(log)) return;
+  std::ifstream in(log);
+  std::string line, kept;
+  while (std::getline(in, line)) {
+    try {
+      auto j = json::parse(line);
+      if (j.value("step", int64_t{0}) <= step) kept += line + "\n";
+    } catch (const json::exception&) {
+      // a torn last line of a killed run: dropped
+    }
+  }
+  write_file_atomic(log.string(), kept);
+}
+
+void write_plot(const fs::path& out) {
+  std::ifstream in(out / "log.jsonl");
+  LossSeries tr{"train", "#1f77b4", {}, true}, va{"validation", "#d62728", {}, false};
+  std::string line;
+  while (std::getline(in, line)) {
+    try {
+      auto j = json::parse(line);
+      (j.value("type", "") == "val" ? va : tr).points.emplace_back(j.at("step").get<double>(), j.at("loss").get<double>());
+    } catch (const json::exception&) {
+    }
+  }
+  write_file_atomic((out / "loss.svg").string(), loss_plot_svg({tr, va}, "treemesh train: " + out.filename().string()));
+}
+
+std::string format_duration(double s) {
+  if (!(s >= 0) || s > 1e8) return "?";
+  const int64_t t = int64_t(s);
+  if (t >= 3600) return fmt::format("{}h{:02d}m", t / 3600, (t / 60) % 60);
+  return fmt::format("{}m{:02d}s", t / 60, t % 60);
+}
+
+}  // namespace
+
+TrainConfig read_run_config(const std::string& out) {
+  const std::string p = (fs::path(out) / "config.json").string();
+  return train_config_from_json(read_file(p), p);
+}
+
+std::string latest_checkpoint(const std::string& out, int64_t* step) {
+  const fs::path p = fs::path(out) / "checkpoint.json";
+  if (!fs::exists(p)) return "";
+  try {
+    auto j = json::parse(read_file(p.string()));
+    if (step) *step = j.at("step").get<int64_t>();
+    return (fs::path(out) / j.at("dir").get<std::string>()).string();
+  } catch (const json::exception& e) {
+    fail("{}: {}", p.string(), e.what());
+  }
+}
+
+TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std::string& out_str, bool resume,
+                        ProcessGroup* group, const TrainHooks& hooks) {
+  validate(cfg);
+  if (!data.train || data.train_items.empty()) fail("train: no training samples");
+  const fs::path out(out_str);
+  const int rank = group ? group->rank() : 0, world = group ? group->world() : 1;
+  const bool lead = rank == 0;
+  at::set_num_threads(cfg.threads);
+  if (lead) {
+    fs::create_directories(out);
+    // leftovers of a run killed while saving a checkpoint
+    if (fs::exists(out / "checkpoints"))
+      for (auto& e : fs::directory_iterator(out / "checkpoints"))
+        if (e.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(e.path());
+    write_file_atomic((out / "config.json").string(), train_config_to_json(cfg));
+  }
+
+  torch::manual_seed(cfg.seed);
+  TreeMeshGPT model(cfg.model);
+  model->train();
+  std::vector<torch::Tensor> params = model->parameters();
+  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(cfg.lr)
+                                      .betas({cfg.beta1, cfg.beta2})
+                                      .weight_decay(cfg.weight_decay)
+                                      .eps(cfg.eps));
+  int64_t step = 0;
+  if (resume) {
+    const std::string ck = latest_checkpoint(out_str);
+    if (!ck.empty()) load_checkpoint(ck, model, opt, cfg, world, step);
+    else if (lead) std::fprintf(stderr, "train: %s has no checkpoint yet; starting at step 0\n", out_str.c_str());
+  }
+  if (group) {  // every rank starts from rank 0's weights
+    std::vector<torch::Tensor> p;
+    for (auto& t : params) p.push_back(t.data());
+    group->broadcast(p);
+  }
+  if (lead) {
+    if (step == 0) fs::remove(out / "log.jsonl");
+    else truncate_log(out / "log.jsonl", step);
+  }
+
+  SampleOptions so;
+  so.bits = cfg.model.quant_bits;
+  so.points = cfg.model.input_points;
+  so.augment = cfg.augment;
+  so.noise_probability = cfg.noise_probability;
+  so.max_faces = cfg.max_faces;
+  const int64_t per_step_local = cfg.batch * cfg.accumulate;
+  SampleLoader loader(*data.train, data.train_items, so, cfg.seed, cfg.loader_threads, cfg.prefetch, rank, world,
+                      cfg.batch);
+  loader.start_at(step * per_step_local);
+
+  // Validation samples: fixed, un-augmented, prepared once; rank r takes every world-th.
+  std::vector<TrainingExample> val;
+  if (data.val && cfg.val_samples > 0) {
+    SampleOptions vo = so;
+    vo.augment = false;
+    const int64_t n = std::min<int64_t>(cfg.val_samples, int64_t(data.val_items.size()));
+    for (int64_t i = rank; i < n; i += world) {
+      try {
+        val.push_back(to_example(prepare_sample(data.val->load(data.val_items[size_t(i)]), vo,
+                                                mix_seed({cfg.seed, 0x7a1ull, uint64_t(i)}))));
+      } catch (const Error& e) {
+        if (lead) std::fprintf(stderr, "train: validation sample %s skipped: %s\n",
+                               data.val->name(data.val_items[size_t(i)]).c_str(), e.what());
+      }
+    }
+  }
+  TrainResult result;
+  auto run_validation = [&](int64_t at_step) {
+    ValRecord vr;
+    vr.step = at_step;
+    if (!data.val || cfg.val_samples == 0) return;
+    torch::NoGradGuard ng;
+    model->eval();
+    LossSums s;
+    for (size_t i = 0; i < val.size(); i += size_t(cfg.batch)) {
+      std::vector<const TrainingExample*> ptr;
+      for (size_t j = i; j < std::min(val.size(), i + size_t(cfg.batch)); ++j) ptr.push_back(&val[j]);
+      auto batch = make_training_batch(ptr, cfg.model.quant_bits);
+      AutocastScope ac(cfg.bf16);
+      s.add(training_forward(*model, batch), int64_t(ptr.size()));
+    }
+    model->train();
+    s.all_reduce(group);
+    vr.z = s.mz(), vr.y = s.my(), vr.x = s.mx(), vr.loss = s.ce(), vr.samples = int64_t(s.samples);
+    if (vr.samples == 0) return;
+    if (lead) {
+      std::ofstream(out / "log.jsonl", std::ios::app) << val_json(vr).dump() << "\n";
+      std::fprintf(stderr, "\nval  step %lld: loss %.4f (z %.4f y %.4f x %.4f) on %lld samples\n",
+                   (long long)at_step, vr.loss, vr.z, vr.y, vr.x, (long long)vr.samples);
+    }
+    result.vals.push_back(vr);
+    if (hooks.on_val) hooks.on_val(vr);
+  };
+
+  const bool tty = ::isatty(fileno(stderr));
+  const auto t_start = std::chrono::steady_clock::now();
+  const int64_t first_step = step;
+  int64_t calls = 0, last_checkpoint = -1;
+  auto checkpoint = [&]() {
+    last_checkpoint = step;
+    if (lead) {
+      save_checkpoint(out, step, model, opt, cfg, world);
+      write_plot(out);
+      result.checkpoint = (out / "checkpoints" / pad_step(step)).string();
+    }
+    if (group) group->barrier();
+  };
+
+  while (step < cfg.steps) {
+    if (hooks.interrupt && hooks.interrupt->load()) break;
+    if (hooks.stop_after > 0 && calls >= hooks.stop_after) break;
+    const auto t0 = std::chrono::steady_clock::now();
+    const double wait0 = loader.wait_seconds();
+    // Gather the whole step's samples first: the loss weights need the step's counts.
+    std::vector<std::vector<TrainingExample>> micro(size_t(cfg.accumulate));
+    LossSums counts;
+    for (int64_t m = 0; m < cfg.accumulate; ++m)
+      for (int64_t j = 0; j < cfg.batch; ++j) {
+        auto e = to_example(loader.get(step * per_step_local + m * cfg.batch + j));
+        int64_t pos = e.sequence.size(), vpos = 0;
+        for (int32_t t : e.sequence.targets) vpos += t >= 0;
+        counts.pos += double(pos), counts.vpos += double(vpos), counts.samples += 1;
+        micro[size_t(m)].push_back(std::move(e));
+      }
+    if (group) {
+      std::vector<torch::Tensor> t{torch::tensor({counts.pos, counts.vpos, counts.samples}, torch::kDouble)};
+      group->all_reduce_sum(t);
+      auto a = t[0].accessor<double, 1>();
+      counts.pos = a[0], counts.vpos = a[1], counts.samples = a[2];
+    }
+    const double lr = learning_rate(cfg, step);
+    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+    opt.zero_grad();
+    LossSums sums;
+    for (auto& mb : micro) {
+      std::vector<const TrainingExample*> ptr;
+      for (auto& e : mb) ptr.push_back(&e);
+      auto batch = make_training_batch(ptr, cfg.model.quant_bits);
+      LossParts parts;
+      {
+        AutocastScope ac(cfg.bf16);
+        parts = training_forward(*model, batch);
+      }
+      // Sums over this micro-batch divided by the whole step's counts (all ranks): the
+      // gradient sum over micro-batches and ranks is then the combined batch's gradient.
+      auto loss = parts.z * (double(parts.positions) / std::max(1.0, counts.pos)) +
+                  (parts.y + parts.x) * (double(parts.vertex_positions) / std::max(1.0, counts.vpos)) +
+                  kLatentL2Weight * parts.latent_l2 * (double(mb.size()) / counts.samples);
+      loss.backward();
+      sums.add(parts, int64_t(mb.size()));
+    }
+    if (group) {
+      std::vector<torch::Tensor> grads;
+      for (auto& p : params)
+        if (p.grad().defined()) grads.push_back(p.grad());
+      auto flat = torch::cat([&] {
+        std::vector<torch::Tensor> f;
+        for (auto& g : grads) f.push_back(g.reshape({-1}));
+        return f;
+      }());
+      std::vector<torch::Tensor> v{flat};
+      group->all_reduce_sum(v);
+      int64_t off = 0;
+      for (auto& g : grads) {
+        g.copy_(v[0].narrow(0, off, g.numel()).view_as(g));
+        off += g.numel();
+      }
+      sums.all_reduce(group);
+    }
+    double grad_norm;
+    if (cfg.clip > 0) {
+      grad_norm = torch::nn::utils::clip_grad_norm_(params, cfg.clip);
+    } else {
+      double sq = 0;
+      for (auto& p : params)
+        if (p.grad().defined()) sq += p.grad().pow(2).sum().item<double>();
+      grad_norm = std::sqrt(sq);
+    }
+    opt.step();
+    ++step, ++calls;
+
+    StepRecord r;
+    r.step = step;
+    r.z = sums.mz(), r.y = sums.my(), r.x = sums.mx();
+    r.latent_l2 = sums.latent / std::max(1.0, sums.samples);
+    r.loss = r.z + r.y + r.x;
+    r.lr = lr;
+    r.grad_norm = grad_norm;
+    r.tokens = int64_t(sums.pos);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.tokens_per_s = double(r.tokens) / std::max(1e-9, r.seconds);
+    r.wait_seconds = loader.wait_seconds() - wait0;
+    result.steps.push_back(r);
+    if (hooks.on_step) hooks.on_step(r);
+    if (lead) {
+      std::ofstream(out / "log.jsonl", std::ios::app) << step_json(r).dump() << "\n";
+      if (cfg.progress) {
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+        const double per = elapsed / double(step - first_step);
+        int64_t tok = 0;
+        double sec = 0;
+        for (size_t i = result.steps.size() > 20 ? result.steps.size() - 20 : 0; i < result.steps.size(); ++i)
+          tok += result.steps[i].tokens, sec += result.steps[i].seconds;
+        std::string line = fmt::format("step {}/{} loss {:.4f} (z {:.3f} y {:.3f} x {:.3f}) lr {:.2e} |g| {:.2f} "
+                                       "{:.0f} tok/s ETA {}",
+                                       step, cfg.steps, r.loss, r.z, r.y, r.x, lr, grad_norm, double(tok) / sec,
+                                       format_duration(per * double(cfg.steps - step)));
+        if (tty) std::fprintf(stderr, "\r%s\033[K", line.c_str());
+        else if (step % 10 == 0 || step == cfg.steps) std::fprintf(stderr, "%s\n", line.c_str());
+      }
+    }
+    if (step % cfg.val_every == 0 || step == cfg.steps) {
+      run_validation(step);
+    }
+    if (step % cfg.checkpoint_every == 0 || step == cfg.steps) checkpoint();
+  }
+  // stopped between intervals (interrupt, stop_after): keep what was done
+  if (step > first_step && last_checkpoint != step) checkpoint();
+  if (lead && tty && cfg.progress) std::fprintf(stderr, "\n");
+  result.step = step;
+  result.finished = step >= cfg.steps;
+  return result;
+}
+
+}  // namespace treemesh
