@@ -165,7 +165,8 @@ void load_checkpoint(const fs::path& ckpt, TreeMeshGPT& model, torch::optim::Ada
     r.load_from((ckpt / "rng.pt").string());
     torch::Tensor rng;
     r.read("cpu_rng_state", rng);
-    at::detail::getDefaultCPUGenerator().set_state(rng);
+    at::Generator gen = at::detail::getDefaultCPUGenerator();
+    gen.set_state(rng);
   } catch (const c10::Error& e) {
     fail("{}: cannot load checkpoint: {}", ckpt.string(), e.what_without_backtrace());
   }

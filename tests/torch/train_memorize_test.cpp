@@ -1,0 +1,107 @@
+// Correctness bar of training: a small model trained on three real game meshes (CC-BY-SA
+// fixtures) memorizes them, and greedy generation from each mesh's point cloud gives back
+// exactly that mesh's faces. This ties together the tokenizer, the training forward, the
+// trainer, generation and detokenization: any disagreement between them fails here.
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "treemesh/data/training_sample.hpp"
+#include "treemesh/mesh/quantize.hpp"
+#include "treemesh/mesh/sampling.hpp"
+#include "treemesh/model/generate.hpp"
+#include "treemesh/train/trainer.hpp"
+
+namespace treemesh {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> fixture_meshes() {
+  const std::string d = std::string(TREEMESH_TEST_DATA) + "/dataset/real/";
+  return {d + "0ad_kart_s_wall_s.pmd", d + "megaglest_stone3.g3d", d + "stk_tire.spm"};
+}
+
+// A face as its three corner positions, rotated so the smallest corner comes first (the
+// cyclic order, i.e. the winding, is kept). [O(1)]
+using PosFace = std::array<IVec3, 3>;
+PosFace canonical(const std::vector<IVec3>& V, const Face& f) {
+  PosFace p{V[f[0]], V[f[1]], V[f[2]]};
+  int m = 0;
+  for (int i = 1; i < 3; ++i)
+    if (p[i] < p[m]) m = i;
+  return {p[m], p[(m + 1) % 3], p[(m + 2) % 3]};
+}
+
+std::multiset<PosFace> face_set(const std::vector<IVec3>& V, const std::vector<Face>& F) {
+  std::multiset<PosFace> s;
+  for (auto& f : F) s.insert(canonical(V, f));
+  return s;
+}
+
+TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
+  TrainConfig c;
+  c.files = fixture_meshes();
+  c.preset = "custom";
+  c.model = model_preset("tiny");
+  c.model.width = 128, c.model.depth = 3, c.model.heads = 2, c.model.head_dim = 64;
+  c.model.point_width = 64, c.model.latent_queries = 64, c.model.latent_dim = 16;
+  c.model.input_points = 1024;
+  c.augment = false;           // memorize the meshes as they are
+  c.noise_probability = 0;
+  c.steps = 420, c.batch = 3, c.warmup = 20, c.lr = 2e-3, c.min_lr = 2e-4, c.clip = 1.0;
+  c.weight_decay = 0;
+  c.checkpoint_every = 1000, c.val_every = 1000, c.val_samples = 0;
+  c.progress = false;
+  c.seed = 7;
+  const std::string out = (fs::temp_directory_path() / "treemesh_train_memorize").string();
+  fs::remove_all(out);
+
+  auto source = make_file_source(c.files);
+  TrainData data;
+  data.train = source.get();
+  data.train_items = {0, 1, 2};
+  TrainResult r = train_model(c, data, out, false);
+  ASSERT_TRUE(r.finished);
+  const double final_loss = r.steps.back().loss;
+  EXPECT_LT(final_loss, 0.05) << "the model did not fit three meshes";
+
+  // Load the final checkpoint into a fresh model, as `treemesh generate` would.
+  TreeMeshGPT model(c.model);
+  {
+    torch::serialize::InputArchive a;
+    a.load_from(r.checkpoint + "/model.pt");
+    model->load(a);
+  }
+  model->eval();
+  SampleOptions so;
+  so.bits = c.model.quant_bits, so.points = c.model.input_points, so.augment = false, so.noise_probability = 0;
+  for (int64_t i = 0; i < source->size(); ++i) {
+    // The mesh as the trainer saw it, and a point cloud of it drawn with a seed never used
+    // in training.
+    PreparedSample s = prepare_sample(source->load(i), so, 12345 + uint64_t(i));
+    std::vector<Face> truth_faces;
+    {
+      DecodeResult d = decode_sequence(s.sequence, int32_t(s.vertices.size()));
+      truth_faces = d.faces;
+    }
+    ASSERT_EQ(int64_t(truth_faces.size()), s.faces);
+    auto pts = torch::empty({int64_t(s.points.size()), 3});
+    for (size_t p = 0; p < s.points.size(); ++p)
+      for (int k = 0; k < 3; ++k) pts[int64_t(p)][k] = s.points[p][k];
+    GenerateOptions go;
+    go.greedy = true;
+    go.max_steps = s.sequence.size() + 64;
+    GenerateResult g = generate_mesh(*model, pts, go);
+    EXPECT_EQ(g.stop_reason, "eos") << source->name(i);
+    EXPECT_EQ(face_set(g.mesh.V, g.mesh.F), face_set(s.vertices, truth_faces))
+        << source->name(i) << ": generated " << g.mesh.F.size() << " faces, mesh has " << truth_faces.size();
+  }
+  fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace treemesh
