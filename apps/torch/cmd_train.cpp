@@ -1,15 +1,22 @@
 // treemesh train --data DATASET --preset small --out runs/NAME [--steps N] [--resume] [--config FILE]
+#include <unistd.h>
+
 #include <csignal>
+#include <cstdlib>
+#include <fstream>
 #include <filesystem>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "command.hpp"
 #include "treemesh/data/dataset.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/model/model_config.hpp"
+#include "treemesh/model/treemeshgpt.hpp"
 #include "treemesh/train/distributed.hpp"
+#include "treemesh/train/export_weights.hpp"
 #include "treemesh/train/trainer.hpp"
 
 namespace {
@@ -18,10 +25,33 @@ using namespace treemesh;
 namespace fs = std::filesystem;
 
 std::atomic<bool> g_interrupt{false};
+
+// OpenMP threads that spin while waiting make LibTorch ~10x slower on a shared, busy CPU
+// (measured: tiny preset 28 -> 474 tokens/s at load 8 on 2 cores). libgomp reads
+// OMP_WAIT_POLICY when it is loaded, so the process re-executes itself once with
+// OMP_WAIT_POLICY=PASSIVE unless the variable is already set. [O(1)]
+void ensure_passive_openmp() {
+  if (std::getenv("OMP_WAIT_POLICY")) return;
+  std::ifstream f("/proc/self/cmdline", std::ios::binary);
+  std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::vector<std::string> args;
+  for (size_t i = 0; i < all.size();) {
+    size_t j = all.find('\0', i);
+    if (j == std::string::npos) j = all.size();
+    args.push_back(all.substr(i, j - i));
+    i = j + 1;
+  }
+  if (args.empty()) return;
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+  ::execv("/proc/self/exe", argv.data());  // returns only on failure: go on as we are
+}
 extern "C" void on_signal(int) { g_interrupt = true; }
 
 struct TrainArgs {
-  std::string data, preset, out, config;
+  std::string data, preset, out, config, export_path, dtype = "bf16";
   std::vector<std::string> files;
   int64_t steps = 0, batch = 0, accumulate = 0, max_faces = 0, max_samples = 0, checkpoint_every = 0,
           val_every = 0, val_samples = -1, warmup = -1;
@@ -125,7 +155,25 @@ const bool train_registered = cli::add_command(
       sub.add_flag("--no-bf16", a->no_bf16, "fp32 forward instead of bf16 autocast");
       sub.add_flag("--no-augment", a->no_augment, "no augmentation (memorization)");
       sub.add_flag("-q,--quiet", a->quiet, "no progress line");
+      sub.add_option("--export", a->export_path,
+                     "write the run's latest checkpoint as a .tmw weights file for `generate` and exit");
+      sub.add_option("--dtype", a->dtype, "--export precision: bf16 (half the size) or fp32");
       return [a] {
+        if (!a->export_path.empty()) {
+          const TrainConfig cfg = read_run_config(a->out);
+          int64_t step = 0;
+          const std::string ck = latest_checkpoint(a->out, &step);
+          if (ck.empty()) fail("{}: no checkpoint to export", a->out);
+          TreeMeshGPT model = load_checkpoint_model(ck, cfg.model);
+          nlohmann::json extra;
+          extra["trained_by"] = "treemesh train";
+          extra["step"] = step;
+          extra["preset"] = cfg.preset;
+          export_weights(*model, a->export_path, a->dtype, extra.dump());
+          fmt::print(stderr, "train: exported {} (step {}) -> {}\n", ck, step, a->export_path);
+          return 0;
+        }
+        ensure_passive_openmp();
         const DistributedEnv env = distributed_env_from_environment();
         TrainConfig cfg;
         if (a->resume && fs::exists(fs::path(a->out) / "config.json")) {

@@ -1,0 +1,245 @@
+// Training loop: resume gives the same loss curve as an uninterrupted run; two processes
+// over loopback (c10d Gloo) give the same result as one process with the combined batch;
+// config JSON round trip and errors; the learning-rate schedule; checkpoint files.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/io.hpp"
+#include "treemesh/train/distributed.hpp"
+#include "treemesh/train/trainer.hpp"
+
+namespace treemesh {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> fixture_meshes() {
+  const std::string d = std::string(TREEMESH_TEST_DATA) + "/dataset/real/";
+  return {d + "0ad_kart_s_wall_s.pmd", d + "megaglest_stone3.g3d", d + "stk_tire.spm"};
+}
+
+// A very small model on real meshes, with augmentation and noise on (the real data path).
+TrainConfig small_config() {
+  TrainConfig c;
+  c.files = fixture_meshes();
+  c.model = model_preset("tiny");
+  c.model.width = 64, c.model.depth = 2, c.model.heads = 2, c.model.head_dim = 32;
+  c.model.point_width = 32, c.model.latent_queries = 32, c.model.latent_dim = 16, c.model.input_points = 256;
+  c.steps = 8, c.batch = 1, c.accumulate = 2, c.warmup = 2, c.lr = 1e-3;
+  c.checkpoint_every = 2, c.val_every = 4, c.val_samples = 2;
+  c.progress = false;
+  c.seed = 3;
+  return c;
+}
+
+std::string temp_dir(const std::string& name) {
+  auto p = fs::temp_directory_path() / ("treemesh_train_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  return p.string();
+}
+
+std::vector<nlohmann::json> read_log(const std::string& dir) {
+  std::ifstream in(dir + "/log.jsonl");
+  std::vector<nlohmann::json> out;
+  std::string line;
+  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+struct Run {
+  std::unique_ptr<MeshSource> source;
+  TrainData data;
+  explicit Run(const TrainConfig& c) : source(make_file_source(c.files)) {
+    data.train = source.get();
+    data.val = source.get();
+    for (int64_t i = 0; i < source->size(); ++i) data.train_items.push_back(i), data.val_items.push_back(i);
+  }
+};
+
+TEST(TrainLoop, ResumeContinuesTheSameLossCurveBitwise) {
+  const TrainConfig c = small_config();
+  Run run(c);
+  const std::string straight = temp_dir("straight"), split = temp_dir("split");
+  TrainResult a = train_model(c, run.data, straight, false);
+  ASSERT_TRUE(a.finished);
+  ASSERT_EQ(a.steps.size(), 8u);
+
+  TrainHooks stop;
+  stop.stop_after = 3;  // stops between checkpoint intervals: a checkpoint is written at 3
+  TrainResult b1 = train_model(c, run.data, split, false, nullptr, stop);
+  EXPECT_FALSE(b1.finished);
+  EXPECT_EQ(b1.step, 3);
+  int64_t at = 0;
+  EXPECT_FALSE(latest_checkpoint(split, &at).empty());
+  EXPECT_EQ(at, 3);
+  TrainResult b2 = train_model(c, run.data, split, true);
+  ASSERT_TRUE(b2.finished);
+  ASSERT_EQ(b1.steps.size() + b2.steps.size(), 8u);
+  for (size_t i = 0; i < 8; ++i) {
+    const StepRecord& r = i < 3 ? b1.steps[i] : b2.steps[i - 3];
+    EXPECT_EQ(r.step, a.steps[i].step);
+    EXPECT_EQ(r.loss, a.steps[i].loss) << "step " << i + 1;  // bitwise: same ops, same data
+    EXPECT_EQ(r.grad_norm, a.steps[i].grad_norm) << "step " << i + 1;
+    EXPECT_EQ(r.lr, a.steps[i].lr);
+  }
+  // The run folder's log reads like one uninterrupted run.
+  auto la = read_log(straight), lb = read_log(split);
+  ASSERT_EQ(la.size(), lb.size());
+  for (size_t i = 0; i < la.size(); ++i) {
+    EXPECT_EQ(la[i]["type"], lb[i]["type"]);
+    EXPECT_EQ(la[i]["step"], lb[i]["step"]);
+    EXPECT_EQ(la[i]["loss"], lb[i]["loss"]);
+  }
+  EXPECT_EQ(a.vals.size(), 2u);
+  EXPECT_TRUE(fs::exists(straight + "/loss.svg"));
+  EXPECT_TRUE(fs::exists(straight + "/config.json"));
+  // keep_checkpoints = 2: only the newest two folders remain
+  int n = 0;
+  for (auto& e : fs::directory_iterator(straight + "/checkpoints")) n += e.is_directory();
+  EXPECT_EQ(n, 2);
+  fs::remove_all(straight);
+  fs::remove_all(split);
+}
+
+TEST(TrainLoop, ResumeRefusesAMismatchedCheckpoint) {
+  TrainConfig c = small_config();
+  c.steps = 2;
+  Run run(c);
+  const std::string dir = temp_dir("mismatch");
+  train_model(c, run.data, dir, false);
+  TrainConfig other = c;
+  other.model.width = 96;
+  other.steps = 4;
+  try {
+    train_model(other, run.data, dir, true);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("model config differs"), std::string::npos) << e.what();
+  }
+  other = c;
+  other.accumulate = 3;
+  other.steps = 4;
+  EXPECT_THROW(train_model(other, run.data, dir, true), Error);
+  // a corrupt model file is one Error naming the checkpoint
+  std::string ck = latest_checkpoint(dir);
+  write_file_atomic(ck + "/model.pt", "garbage");
+  c.steps = 4;
+  try {
+    train_model(c, run.data, dir, true);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot load checkpoint"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
+// Runs the CLI with extra environment variables; returns its exit status.
+int run_cli(const std::vector<std::string>& args, const std::vector<std::string>& env, pid_t* pid_out = nullptr) {
+  pid_t pid = ::fork();
+  if (pid == 0) {
+    for (auto& e : env) ::putenv(const_cast<char*>(e.c_str()));
+    std::vector<char*> argv;
+    std::string cli = TREEMESH_CLI;
+    argv.push_back(cli.data());
+    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    int fd = ::open("/dev/null", 1);
+    ::dup2(fd, 2);
+    ::execv(cli.c_str(), argv.data());
+    ::_exit(127);
+  }
+  if (pid_out) {
+    *pid_out = pid;
+    return 0;
+  }
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+TEST(TrainLoop, TwoProcessesMatchOneProcessWithTheCombinedBatch) {
+  if (!distributed_available()) GTEST_SKIP() << "built without Gloo headers (libgloo-dev)";
+  TrainConfig c = small_config();
+  c.steps = 4, c.checkpoint_every = 4, c.val_every = 2;
+  const std::string cfg_path = temp_dir("dist_cfg") + ".json";
+  {
+    TrainConfig one = c;
+    one.batch = 2;  // the combined batch of two ranks with batch 1
+    write_file_atomic(cfg_path, train_config_to_json(one));
+  }
+  const std::string single = temp_dir("single"), multi = temp_dir("multi");
+  ASSERT_EQ(run_cli({"train", "--config", cfg_path, "--out", single, "-q"}, {}), 0);
+  const std::string port = "MASTER_PORT=" + std::to_string(29500 + ::getpid() % 20000);
+  pid_t p0 = 0, p1 = 0;
+  run_cli({"train", "--config", cfg_path, "--batch", "1", "--out", multi, "-q"},
+          {"RANK=0", "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1", port}, &p0);
+  run_cli({"train", "--config", cfg_path, "--batch", "1", "--out", multi + "_rank1", "-q"},
+          {"RANK=1", "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1", port}, &p1);
+  int s0 = 0, s1 = 0;
+  ::waitpid(p0, &s0, 0);
+  ::waitpid(p1, &s1, 0);
+  ASSERT_TRUE(WIFEXITED(s0) && WEXITSTATUS(s0) == 0);
+  ASSERT_TRUE(WIFEXITED(s1) && WEXITSTATUS(s1) == 0);
+  auto a = read_log(single), b = read_log(multi);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.size(), 6u);  // 4 train + 2 val lines
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i]["type"], b[i]["type"]);
+    if (a[i]["type"] == "train") EXPECT_EQ(a[i]["tokens"], b[i]["tokens"]);
+    // float sums in another order: equal to rounding, not bitwise
+    EXPECT_NEAR(a[i]["loss"].get<double>(), b[i]["loss"].get<double>(), 2e-3) << "line " << i;
+  }
+  EXPECT_FALSE(fs::exists(multi + "_rank1/log.jsonl"));  // only rank 0 writes the run folder
+  fs::remove_all(single);
+  fs::remove_all(multi);
+  fs::remove_all(multi + "_rank1");
+  fs::remove(cfg_path);
+}
+
+TEST(TrainConfigJson, RoundTripAndErrors) {
+  TrainConfig c = small_config();
+  c.schedule = "constant";
+  TrainConfig d = train_config_from_json(train_config_to_json(c), "x");
+  EXPECT_EQ(train_config_to_json(d), train_config_to_json(c));
+  EXPECT_EQ(d.model, c.model);
+  auto msg = [](const std::string& json) {
+    try {
+      train_config_from_json(json, "cfg.json");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(msg("{\"stepz\": 3}"), "cfg.json: train config: unknown setting 'stepz'");
+  EXPECT_EQ(msg("{\"steps\": \"many\"}"), "cfg.json: train config: 'steps' must be an integer");
+  EXPECT_NE(msg("not json").find("not JSON"), std::string::npos);
+  EXPECT_NE(msg("{\"preset\": \"huge\"}").find("unknown model preset"), std::string::npos);
+  TrainConfig p = train_config_from_json("{\"preset\": \"tiny\", \"model\": {\"depth\": 3}}", "x");
+  EXPECT_EQ(p.model.width, model_preset("tiny").width);
+  EXPECT_EQ(p.model.depth, 3);
+  TrainConfig bad = c;
+  bad.lr = 0;
+  EXPECT_THROW(validate(bad), Error);
+}
+
+TEST(TrainSchedule, WarmupThenCosine) {
+  TrainConfig c;
+  c.lr = 1e-3, c.min_lr = 1e-4, c.warmup = 10, c.steps = 110;
+  EXPECT_DOUBLE_EQ(learning_rate(c, 0), 1e-4);
+  EXPECT_DOUBLE_EQ(learning_rate(c, 9), 1e-3);
+  EXPECT_NEAR(learning_rate(c, 60), 0.5 * (1e-3 + 1e-4), 1e-12);
+  EXPECT_NEAR(learning_rate(c, 110), 1e-4, 1e-12);
+  c.schedule = "constant";
+  EXPECT_DOUBLE_EQ(learning_rate(c, 100), 1e-3);
+}
+
+}  // namespace
+}  // namespace treemesh
