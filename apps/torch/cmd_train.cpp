@@ -195,7 +195,8 @@ const bool train_registered = cli::add_command(
         TrainResult r = train_model(cfg, data.data, a->out, a->resume, group.get(), hooks);
         if (lead) {
           const auto& last = r.steps.empty() ? StepRecord{} : r.steps.back();
-          fmt::print(stderr, "train: {} at step {}/{}{}; checkpoint {}\n", r.finished ? "finished" : "stopped", r.step,
+          fmt::print(stderr, "train: {} at step {}/{}{}; checkpoint {}\n",
+                     r.finished ? "finished" : r.converged ? "converged" : "stopped", r.step,
                      cfg.steps, r.steps.empty() ? "" : fmt::format(", last loss {:.4f}", last.loss), r.checkpoint);
         }
         return 0;

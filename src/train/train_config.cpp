@@ -41,6 +41,7 @@ std::string train_config_to_json(const TrainConfig& c) {
   j["clip"] = c.clip;
   j["bf16"] = c.bf16;
   j["seed"] = c.seed;
+  j["stop_loss"] = c.stop_loss;
   j["checkpoint_every"] = c.checkpoint_every;
   j["val_every"] = c.val_every;
   j["val_samples"] = c.val_samples;
@@ -118,6 +119,7 @@ TrainConfig train_config_from_json(const std::string& text, const std::string& w
       need(v.is_number_unsigned() || v.is_number_integer(), "an integer");
       c.seed = v.get<uint64_t>();
     }
+    else if (k == "stop_loss") number(c.stop_loss);
     else if (k == "checkpoint_every") integer(c.checkpoint_every);
     else if (k == "val_every") integer(c.val_every);
     else if (k == "val_samples") integer(c.val_samples);
@@ -147,6 +149,7 @@ void validate(const TrainConfig& c) {
   need(c.beta1 >= 0 && c.beta1 < 1 && c.beta2 >= 0 && c.beta2 < 1, "betas must be in [0, 1)");
   need(c.weight_decay >= 0, "weight_decay must be >= 0");
   need(c.eps > 0, "eps must be > 0");
+  need(c.stop_loss >= 0, "stop_loss must be >= 0");
   need(c.max_faces > 0 && c.min_faces >= 0 && c.min_faces <= c.max_faces,
        "need 0 <= min_faces <= max_faces, max_faces > 0");
   need(c.max_samples >= 0, "max_samples must be >= 0");

@@ -368,7 +368,8 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
     if (group) group->barrier();
   };
 
-  while (step < cfg.steps) {
+  bool converged = false;
+  while (step < cfg.steps && !converged) {
     if (hooks.interrupt && hooks.interrupt->load()) break;
     if (hooks.stop_after > 0 && calls >= hooks.stop_after) break;
     const auto t0 = std::chrono::steady_clock::now();
@@ -474,8 +475,15 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
     if (step % cfg.val_every == 0 || step == cfg.steps) {
       run_validation(step);
     }
+    if (cfg.stop_loss > 0 && result.steps.size() >= 10) {
+      double mean = 0;
+      for (size_t i = result.steps.size() - 10; i < result.steps.size(); ++i) mean += result.steps[i].loss / 10;
+      converged = mean < cfg.stop_loss;
+      if (converged && lead) std::fprintf(stderr, "\ntrain: mean loss of the last 10 steps %.4g < stop_loss\n", mean);
+    }
     if (step % cfg.checkpoint_every == 0 || step == cfg.steps) checkpoint();
   }
+  result.converged = converged;
   // stopped between intervals (interrupt, stop_after): keep what was done
   if (step > first_step && last_checkpoint != step) checkpoint();
   if (lead && tty && cfg.progress) std::fprintf(stderr, "\n");

@@ -9,7 +9,16 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include "treemesh/data/training_sample.hpp"
+#include "treemesh/mesh/io.hpp"
+#include "treemesh/model/model_weights.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/mesh/sampling.hpp"
 #include "treemesh/model/generate.hpp"
@@ -45,38 +54,43 @@ std::multiset<PosFace> face_set(const std::vector<IVec3>& V, const std::vector<F
 TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
   TrainConfig c;
   c.files = fixture_meshes();
-  c.preset = "custom";
+  c.preset = "tiny";  // with the "model" fields below overriding it
   c.model = model_preset("tiny");
   c.model.width = 128, c.model.depth = 3, c.model.heads = 2, c.model.head_dim = 64;
   c.model.point_width = 64, c.model.latent_queries = 64, c.model.latent_dim = 16;
   c.model.input_points = 1024;
   c.augment = false;           // memorize the meshes as they are
   c.noise_probability = 0;
-  c.steps = 420, c.batch = 3, c.warmup = 20, c.lr = 2e-3, c.min_lr = 2e-4, c.clip = 1.0;
+  c.steps = 600, c.stop_loss = 0.02, c.batch = 3, c.warmup = 20, c.lr = 2e-3, c.min_lr = 2e-4, c.clip = 1.0;
   c.weight_decay = 0;
   c.checkpoint_every = 1000, c.val_every = 1000, c.val_samples = 0;
   c.progress = false;
   c.seed = 7;
-  const std::string out = (fs::temp_directory_path() / "treemesh_train_memorize").string();
+  const std::string out = (fs::temp_directory_path() / ("treemesh_train_memorize_" + std::to_string(::getpid()))).string();
   fs::remove_all(out);
+  const std::string cfg = out + ".json", weights = out + ".tmw";
+  write_file_atomic(cfg, train_config_to_json(c));
 
-  auto source = make_file_source(c.files);
-  TrainData data;
-  data.train = source.get();
-  data.train_items = {0, 1, 2};
-  TrainResult r = train_model(c, data, out, false);
-  ASSERT_TRUE(r.finished);
-  const double final_loss = r.steps.back().loss;
-  EXPECT_LT(final_loss, 0.05) << "the model did not fit three meshes";
-
-  // Load the final checkpoint into a fresh model, as `treemesh generate` would.
-  TreeMeshGPT model(c.model);
+  // Train and export through the CLI, as a user would.
+  auto cli = [](const std::string& args) {
+    return std::system((std::string(TREEMESH_CLI) + " " + args + " 2>/dev/null").c_str());
+  };
+  ASSERT_EQ(cli("train --config " + cfg + " --out " + out + " -q"), 0);
+  std::vector<double> losses;
   {
-    torch::serialize::InputArchive a;
-    a.load_from(r.checkpoint + "/model.pt");
-    model->load(a);
+    std::ifstream log(out + "/log.jsonl");
+    std::string line;
+    while (std::getline(log, line)) losses.push_back(nlohmann::json::parse(line)["loss"].get<double>());
   }
+  ASSERT_GE(losses.size(), 10u);
+  EXPECT_LT(losses.back(), 0.05) << "the model did not fit three meshes in " << losses.size() << " steps";
+  ASSERT_EQ(cli("train --out " + out + " --export " + weights + " --dtype fp32"), 0);
+
+  // Load the exported weights as `treemesh generate --model` does.
+  LoadedModel loaded = load_model(weights);
+  TreeMeshGPT model = loaded.model;
   model->eval();
+  auto source = make_file_source(c.files);
   SampleOptions so;
   so.bits = c.model.quant_bits, so.points = c.model.input_points, so.augment = false, so.noise_probability = 0;
   for (int64_t i = 0; i < source->size(); ++i) {
@@ -101,6 +115,8 @@ TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
         << source->name(i) << ": generated " << g.mesh.F.size() << " faces, mesh has " << truth_faces.size();
   }
   fs::remove_all(out);
+  fs::remove(cfg);
+  fs::remove(weights);
 }
 
 }  // namespace

@@ -34,6 +34,7 @@ struct TrainConfig {
   double clip = 0.5;                 // gradient-norm clip (<= 0: off)
   bool bf16 = true;                  // bf16 autocast for the forward
   uint64_t seed = 0;
+  double stop_loss = 0;              // > 0: stop once the mean loss of the last 10 steps is below
   // bookkeeping
   int64_t checkpoint_every = 100, val_every = 100, val_samples = 16;
   int64_t keep_checkpoints = 2;

@@ -58,6 +58,7 @@ struct TrainHooks {
 struct TrainResult {
   int64_t step = 0;        // optimizer steps done in total
   bool finished = false;   // reached config.steps
+  bool converged = false;  // stopped early by stop_loss
   std::vector<StepRecord> steps;  // the records of this call
   std::vector<ValRecord> vals;
   std::string checkpoint;  // folder of the last checkpoint written
