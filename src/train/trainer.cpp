@@ -347,7 +347,8 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
     if (vr.samples == 0) return;
     if (lead) {
       std::ofstream(out / "log.jsonl", std::ios::app) << val_json(vr).dump() << "\n";
-      std::fprintf(stderr, "\nval  step %lld: loss %.4f (z %.4f y %.4f x %.4f) on %lld samples\n",
+      if (cfg.progress)
+        std::fprintf(stderr, "\nval  step %lld: loss %.4f (z %.4f y %.4f x %.4f) on %lld samples\n",
                    (long long)at_step, vr.loss, vr.z, vr.y, vr.x, (long long)vr.samples);
     }
     result.vals.push_back(vr);

@@ -11,7 +11,7 @@
 namespace treemesh {
 namespace {
 
-const std::string kNut = std::string(TREEMESH_SHARED_DIR) + "/meshes/objaverse_nut.obj";
+const std::string kNut = std::string(TREEMESH_TEST_DATA) + "/../../examples/objaverse_nut.obj";
 const std::string kTire = std::string(TREEMESH_TEST_DATA) + "/dataset/real/stk_tire.spm";
 
 TEST(Augment, DrawsFollowTheSpec) {

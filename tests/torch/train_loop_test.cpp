@@ -1,6 +1,7 @@
 // Training loop: resume gives the same loss curve as an uninterrupted run; two processes
 // over loopback (c10d Gloo) give the same result as one process with the combined batch;
 // config JSON round trip and errors; the learning-rate schedule; checkpoint files.
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -54,10 +55,10 @@ std::vector<nlohmann::json> read_log(const std::string& dir) {
   return out;
 }
 
-struct Run {
+struct RunData {
   std::unique_ptr<MeshSource> source;
   TrainData data;
-  explicit Run(const TrainConfig& c) : source(make_file_source(c.files)) {
+  explicit RunData(const TrainConfig& c) : source(make_file_source(c.files)) {
     data.train = source.get();
     data.val = source.get();
     for (int64_t i = 0; i < source->size(); ++i) data.train_items.push_back(i), data.val_items.push_back(i);
@@ -66,7 +67,7 @@ struct Run {
 
 TEST(TrainLoop, ResumeContinuesTheSameLossCurveBitwise) {
   const TrainConfig c = small_config();
-  Run run(c);
+  RunData run(c);
   const std::string straight = temp_dir("straight"), split = temp_dir("split");
   TrainResult a = train_model(c, run.data, straight, false);
   ASSERT_TRUE(a.finished);
@@ -112,7 +113,7 @@ TEST(TrainLoop, ResumeContinuesTheSameLossCurveBitwise) {
 TEST(TrainLoop, ResumeRefusesAMismatchedCheckpoint) {
   TrainConfig c = small_config();
   c.steps = 2;
-  Run run(c);
+  RunData run(c);
   const std::string dir = temp_dir("mismatch");
   train_model(c, run.data, dir, false);
   TrainConfig other = c;
