@@ -9,6 +9,7 @@
 // normals of megaglest-data 3.13: 90% of meshes agree, 0.8% disagree).
 #include <bit>
 
+#include "treemesh/util/bytes.hpp"
 #include "treemesh/data/byte_reader.hpp"
 #include "treemesh/data/game_formats.hpp"
 
@@ -73,13 +74,6 @@ Mesh parse_g3d(std::string_view bytes, const std::string& where) {
   }
   return out;
 }
-
-namespace {
-template <typename T>
-void put(std::string& s, T v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-}  // namespace
 
 // One mesh, no textures; frames > 1 repeat the positions shifted along x. [O(frames V + F)]
 std::string write_g3d(const Mesh& m, int frames) {

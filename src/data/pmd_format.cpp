@@ -5,6 +5,7 @@
 //   u32 faces | u16 corners[faces][3] | bones and prop points (not needed here).
 // Axes: Y up and left-handed; Z-up right-handed is (x, z, y) with the corner order kept
 // (the stored normals of 0ad-data 0.0.26 agree with that in 99% of its 4,010 meshes).
+#include "treemesh/util/bytes.hpp"
 #include "treemesh/data/byte_reader.hpp"
 #include "treemesh/data/game_formats.hpp"
 
@@ -47,13 +48,6 @@ Mesh parse_pmd(std::string_view bytes, const std::string& where) {
   }
   return out;
 }
-
-namespace {
-template <typename T>
-void put(std::string& s, T v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-}  // namespace
 
 // Version 4, one UV set, no bones or props. Throws Error above 65535 vertices. [O(V + F)]
 std::string write_pmd(const Mesh& m) {

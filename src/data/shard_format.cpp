@@ -1,4 +1,5 @@
 // Sample records and shard headers (see shard_format.hpp).
+#include "treemesh/util/bytes.hpp"
 #include "treemesh/data/shard_format.hpp"
 
 #include <zlib.h>
@@ -14,10 +15,6 @@
 
 namespace treemesh {
 namespace {
-template <typename T>
-void put(std::string& s, T v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
 void put_mesh(std::string& s, const QuantMesh& m) {
   put<uint32_t>(s, m.V.size());
   put<uint32_t>(s, m.F.size());

@@ -10,6 +10,7 @@
 //   Skinned files continue with armature data, which is not needed for the bind pose.
 // Axes: Irrlicht's left-handed Y up. Z-up right-handed is (x, z, y) with the corner order
 // reversed (the stored normals of supertuxkart-data 1.4 agree with that in 99.8% of files).
+#include "treemesh/util/bytes.hpp"
 #include "treemesh/data/byte_reader.hpp"
 #include "treemesh/data/game_formats.hpp"
 
@@ -85,13 +86,6 @@ Mesh parse_spm(std::string_view bytes, const std::string& where) {
   }
   return out;
 }
-
-namespace {
-template <typename T>
-void put(std::string& s, T v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-}  // namespace
 
 // Static SPM, no normals or textures, one buffer per 65535 vertices is not needed for the
 // small fixtures: throws Error above 65535 vertices. [O(V + F)]

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "treemesh/util/bytes.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 
@@ -21,12 +22,6 @@ std::string lower_extension(const std::string& path) {
   return e;
 }
 
-template <typename T>
-void put(std::string& s, T v) {
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  s.append(b, sizeof(T));
-}
 
 std::string to_obj(const Mesh& m) {
   std::string s = fmt::format("# treemesh: {} vertices, {} faces\n", m.V.size(), m.F.size());

@@ -1,4 +1,5 @@
 // Sequence files: JSON for people, ".tmsq" binary for size. Layout in docs/sequence-format.md.
+#include "treemesh/util/bytes.hpp"
 #include "treemesh/token/sequence_file.hpp"
 
 #include <zlib.h>
@@ -19,12 +20,6 @@ bool ends_with(const std::string& s, const std::string& e) {
   return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
 }
 
-template <typename T>
-void put(std::string& s, T v) {
-  char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  s.append(b, sizeof(T));
-}
 
 // Bounds-checked little-endian reader over untrusted bytes.
 struct Reader {
