@@ -45,5 +45,11 @@ if(TREEMESH_WITH_TORCH)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
       target_precompile_headers(treemesh_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
     endif()
+    # The decode kernels split rows with OpenMP directly (the same libgomp LibTorch uses);
+    # gemv.cpp has no torch headers, so it skips the precompiled header and its flags.
+    find_package(OpenMP REQUIRED COMPONENTS CXX)
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/model/gemv.cpp PROPERTIES
+      SKIP_PRECOMPILE_HEADERS ON COMPILE_OPTIONS "${OpenMP_CXX_FLAGS}")
+    target_link_libraries(treemesh_torch PUBLIC OpenMP::OpenMP_CXX)
   endif()
 endif()

@@ -112,19 +112,31 @@ int run_bench(const BenchArgs& a) {
   out["bandwidth_triad_GBps"] = triad_bw / 1e9;
   out["windows"] = nlohmann::json::array();
   for (int64_t s0 : starts) {
-    // one full token step: input embedding, decoder step, z, y and x heads
+    // one full token step: input embedding, decoder step, z, y and x heads; the time of each
+    // part is summed into parts[] (item() forces completion on every device)
+    double parts[3] = {0, 0, 0};
     auto run_step = [&](int64_t s) {
+      auto t = Clock::now();
       auto kind = torch::full({1, 1}, int64_t(InputKind::Edge), i64);
       auto u = torch::randint(0, Q, {1, 1, 3}, i64), v = torch::randint(0, Q, {1, 1, 3}, i64);
       auto emb = m->embed_inputs(kind, u, v, torch::full({1}, s, i64));
+      if (dev.is_cuda()) emb.sum().item<float>();
+      parts[0] += seconds_since(t);
+      t = Clock::now();
       auto h = m->decoder->step(cache, emb, P + s);
+      if (dev.is_cuda()) h.sum().item<float>();
+      parts[1] += seconds_since(t);
+      t = Clock::now();
       auto z = m->logits_z(h).argmax(-1).clamp_max(Q - 1);
       auto y = m->logits_y(h, z).argmax(-1);
-      return m->logits_x(h, z, y).argmax(-1).item<int64_t>();  // forces completion
+      auto x = m->logits_x(h, z, y).argmax(-1).item<int64_t>();
+      parts[2] += seconds_since(t);
+      return x;
     };
     cache.length = P + s0;
     run_step(s0);  // warm-up at this length
     cache.length = P + s0;
+    parts[0] = parts[1] = parts[2] = 0;
     auto t = Clock::now();
     for (int64_t s = s0; s < s0 + a.window; ++s) run_step(s);
     const double sec = seconds_since(t) / double(a.window);
@@ -137,6 +149,9 @@ int run_bench(const BenchArgs& a) {
     w["achieved_GBps"] = double(weight_bytes + kv) / sec / 1e9;
     w["bandwidth_fraction"] = double(weight_bytes + kv) / sec / machine_bw;
     w["weights_only_fraction"] = double(weight_bytes) / sec / machine_bw;
+    w["ms_embed"] = parts[0] * 1e3 / double(a.window);
+    w["ms_decoder"] = parts[1] * 1e3 / double(a.window);
+    w["ms_heads"] = parts[2] * 1e3 / double(a.window);
     out["windows"].push_back(w);
   }
   if (a.json) {
@@ -152,6 +167,9 @@ int run_bench(const BenchArgs& a) {
                   (long long)w["step"].get<int64_t>(), w["tokens_per_second"].get<double>(),
                   w["ms_per_token"].get<double>(), double(w["kv_bytes_read"].get<int64_t>()) / 1e6,
                   w["achieved_GBps"].get<double>(), 100 * w["bandwidth_fraction"].get<double>());
+    for (auto& w : out["windows"])
+      std::printf("step %6lld: embed %.2f ms, decoder %.2f ms, heads %.2f ms\n", (long long)w["step"].get<int64_t>(),
+                  w["ms_embed"].get<double>(), w["ms_decoder"].get<double>(), w["ms_heads"].get<double>());
   }
   return 0;
 }

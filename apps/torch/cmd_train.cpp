@@ -51,7 +51,7 @@ void ensure_passive_openmp() {
 extern "C" void on_signal(int) { g_interrupt = true; }
 
 struct TrainArgs {
-  std::string data, preset, out, config, export_path, dtype = "bf16";
+  std::string data, preset, out, config, export_path, init_weights, dtype = "bf16";
   std::vector<std::string> files;
   int64_t steps = 0, batch = 0, accumulate = 0, max_faces = 0, max_samples = 0, checkpoint_every = 0,
           val_every = 0, val_samples = -1, warmup = -1;
@@ -71,6 +71,7 @@ TrainConfig effective_config(const TrainArgs& a) {
   }
   if (!a.data.empty()) c.data = a.data, c.files.clear();
   if (!a.files.empty()) c.files = a.files, c.data.clear();
+  if (!a.init_weights.empty()) c.init_weights = a.init_weights;
   if (a.steps) c.steps = a.steps;
   if (a.batch) c.batch = a.batch;
   if (a.accumulate) c.accumulate = a.accumulate;
@@ -149,6 +150,8 @@ const bool train_registered = cli::add_command(
       sub.add_option("--checkpoint-every", a->checkpoint_every, "steps between checkpoints");
       sub.add_option("--val-every", a->val_every, "steps between validation passes");
       sub.add_option("--val-samples", a->val_samples, "validation samples per pass");
+      sub.add_option("--init-weights", a->init_weights,
+                     "start a new run from these weights (.tmw or .pt; same model config)");
       sub.add_option("--seed", a->seed, "random seed (init, data order, augmentation)");
       sub.add_option("--threads", a->threads, "LibTorch threads");
       sub.add_flag("--resume", a->resume, "continue the run in --out from its latest checkpoint");

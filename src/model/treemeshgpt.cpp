@@ -220,8 +220,22 @@ void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
 namespace {
 bool g_fast_gemv = std::getenv("TREEMESH_TORCH_GEMV") == nullptr;
 
+// GEMV rows in units of 8 (the kernel's row block); attention in whole heads.
 void split_rows(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  at::parallel_for(0, rows, 16, [&](int64_t b, int64_t e) { body(ctx, b, e); });
+  split_rows_openmp(rows, at::get_num_threads(), 8, ctx, body);
+}
+void split_heads_evenly(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+  split_rows_openmp(rows, at::get_num_threads(), 1, ctx, body);
+}
+
+// The fast path applies: CPU, AVX-512 for the dtype, contiguous, no autograd.
+bool fast_gemv_applies(const torch::nn::Linear& lin, const torch::Tensor& x) {
+  const auto& W = lin->weight;
+  if (!g_fast_gemv || !x.device().is_cpu() || x.numel() != W.size(1) || !W.is_contiguous() || !x.is_contiguous() ||
+      x.scalar_type() != W.scalar_type() || torch::GradMode::is_enabled())
+    return false;
+  return (W.scalar_type() == torch::kBFloat16 && gemv_available_bf16()) ||
+         (W.scalar_type() == torch::kFloat && gemv_available_fp32());
 }
 }  // namespace
 
@@ -229,28 +243,37 @@ void set_fast_gemv(bool on) { g_fast_gemv = on; }
 bool fast_gemv_enabled() { return g_fast_gemv; }
 
 torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x) {
+  if (!fast_gemv_applies(lin, x)) return lin->forward(x);
   const auto& W = lin->weight;
-  const int64_t out = W.size(0), in = W.size(1);
   const bool has_bias = lin->bias.defined() && lin->bias.numel() > 0;
-  if (g_fast_gemv && x.device().is_cpu() && x.numel() == in && W.is_contiguous() && x.is_contiguous() &&
-      x.scalar_type() == W.scalar_type() && !torch::GradMode::is_enabled()) {
-    auto shape = x.sizes().vec();
-    shape.back() = out;
-    if (W.scalar_type() == torch::kBFloat16 && gemv_available_bf16()) {
-      auto y = torch::empty(shape, x.options());
-      gemv_bf16(reinterpret_cast<const uint16_t*>(W.data_ptr()), reinterpret_cast<const uint16_t*>(x.data_ptr()),
-                has_bias ? reinterpret_cast<const uint16_t*>(lin->bias.data_ptr()) : nullptr,
-                reinterpret_cast<uint16_t*>(y.data_ptr()), out, in, split_rows);
-      return y;
-    }
-    if (W.scalar_type() == torch::kFloat && gemv_available_fp32()) {
-      auto y = torch::empty(shape, x.options());
-      gemv_fp32(W.data_ptr<float>(), x.data_ptr<float>(), has_bias ? lin->bias.data_ptr<float>() : nullptr,
-                y.data_ptr<float>(), out, in, split_rows);
-      return y;
-    }
+  auto shape = x.sizes().vec();
+  shape.back() = W.size(0);
+  auto y = torch::empty(shape, x.options());
+  GemvPart part{W.data_ptr(), has_bias ? lin->bias.data_ptr() : nullptr, y.data_ptr(), W.size(0)};
+  gemv_parts(&part, 1, x.data_ptr(), W.size(1), W.scalar_type() == torch::kBFloat16, split_rows);
+  return y;
+}
+
+std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linear*> lins, const torch::Tensor& x) {
+  std::vector<torch::Tensor> out;
+  bool fast = true;
+  for (auto* l : lins) fast = fast && fast_gemv_applies(*l, x);
+  if (!fast) {
+    for (auto* l : lins) out.push_back((*l)->forward(x));
+    return out;
   }
-  return lin->forward(x);
+  std::vector<GemvPart> parts;
+  for (auto* l : lins) {
+    const auto& W = (*l)->weight;
+    const bool has_bias = (*l)->bias.defined() && (*l)->bias.numel() > 0;
+    auto shape = x.sizes().vec();
+    shape.back() = W.size(0);
+    out.push_back(torch::empty(shape, x.options()));
+    parts.push_back({W.data_ptr(), has_bias ? (*l)->bias.data_ptr() : nullptr, out.back().data_ptr(), W.size(0)});
+  }
+  gemv_parts(parts.data(), int(parts.size()), x.data_ptr(), x.size(-1), x.scalar_type() == torch::kBFloat16,
+             split_rows);
+  return out;
 }
 
 torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int64_t slot) {
@@ -263,28 +286,39 @@ torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int6
   for (size_t l = 0; l < attn_layers.size(); ++l) {
     auto& a = attn_layers[l]->attn;
     auto h = attn_layers[l]->norms->norm->forward(x);
-    auto q = decode_linear(a->to_q, h).view({1, heads, 1, head_dim});
-    auto k = decode_linear(a->to_k, h).view({1, heads, 1, head_dim});
-    auto v = decode_linear(a->to_v, h).view({1, heads, 1, head_dim});
+    auto qkv = decode_linears({&a->to_q, &a->to_k, &a->to_v}, h);  // one parallel region
+    auto q = qkv[0].view({1, heads, 1, head_dim});
+    auto k = qkv[1].view({1, heads, 1, head_dim});
+    auto v = qkv[2].view({1, heads, 1, head_dim});
     cache.k[l].narrow(2, slot, 1).copy_(k);
     cache.v[l].narrow(2, slot, 1).copy_(v);
     torch::Tensor out;
+    const bool bf16_cache = cache.k[l].scalar_type() == torch::kBFloat16;
     if (g_fast_gemv && x.device().is_cpu() && gemv_available_fp32()) {
       // straight over the cache rows [0, slot]: no copies, no per-head matmul dispatch
       auto qf = q.to(torch::kFloat).contiguous();
       auto of = torch::empty({1, 1, heads * head_dim}, qf.options());
       auto scratch = torch::empty({heads * (slot + 1)}, qf.options());
-      attend_one_fp32(cache.k[l].data_ptr<float>(), cache.v[l].data_ptr<float>(), qf.data_ptr<float>(),
-                      of.data_ptr<float>(), scratch.data_ptr<float>(), heads, cache.capacity, slot + 1, head_dim,
-                      float(scale), [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-                        at::parallel_for(0, rows, 1, [&](int64_t b, int64_t e) { body(ctx, b, e); });
-                      });
+      auto split = split_heads_evenly;
+      if (bf16_cache)
+        attend_one_bf16(reinterpret_cast<const uint16_t*>(cache.k[l].data_ptr()),
+                        reinterpret_cast<const uint16_t*>(cache.v[l].data_ptr()), qf.data_ptr<float>(),
+                        of.data_ptr<float>(), scratch.data_ptr<float>(), heads, cache.capacity, slot + 1, head_dim,
+                        float(scale), split);
+      else
+        attend_one_fp32(cache.k[l].data_ptr<float>(), cache.v[l].data_ptr<float>(), qf.data_ptr<float>(),
+                        of.data_ptr<float>(), scratch.data_ptr<float>(), heads, cache.capacity, slot + 1, head_dim,
+                        float(scale), split);
       out = of.to(x.scalar_type());
     } else {
       auto keys = cache.k[l].narrow(2, 0, slot + 1);  // [1, H, slot+1, h] view, no copy
       auto values = cache.v[l].narrow(2, 0, slot + 1);
-      auto scores = torch::matmul(q.to(torch::kFloat), keys.transpose(-1, -2)) * scale;
-      out = torch::matmul(torch::softmax(scores, -1), values).reshape({1, 1, heads * head_dim}).to(x.scalar_type());
+      // CPU bf16 batched matmul is a slow reference kernel in LibTorch 1.13: widen there
+      const auto compute = x.device().is_cpu() ? torch::kFloat : keys.scalar_type();
+      auto scores = torch::matmul(q.to(compute), keys.to(compute).transpose(-1, -2)) * scale;
+      out = torch::matmul(torch::softmax(scores.to(torch::kFloat), -1).to(compute), values.to(compute))
+                .reshape({1, 1, heads * head_dim})
+                .to(x.scalar_type());
     }
     x = x + decode_linear(a->to_out, out);
     auto& f = ff_layers[l];
@@ -358,14 +392,32 @@ torch::Tensor TreeMeshGPTImpl::embed_inputs(const torch::Tensor& kind, const tor
   return emb.to(sos_emb.scalar_type());
 }
 
-torch::Tensor TreeMeshGPTImpl::logits_z(const torch::Tensor& h) { return head_coord1->forward(h); }
+// Linear / ReLU / Linear / ReLU / Linear; one position goes through the decode GEMVs
+// (LibTorch's batch-1 bf16 linear is several times slower), a batch through forward().
+static torch::Tensor run_head(torch::nn::Sequential& head, const torch::Tensor& x) {
+  if (torch::GradMode::is_enabled() || x.numel() != x.size(-1)) return head->forward(x);
+  auto h = x.contiguous();
+  for (auto& m : head->children()) {
+    if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)) {
+      torch::nn::Linear l(impl);
+      h = decode_linear(l, h);
+    } else if (m->as<torch::nn::ReLU>()) {
+      h = torch::relu(h);
+    } else {
+      return head->forward(x);  // not the reference head layout: no shortcut
+    }
+  }
+  return h;
+}
+
+torch::Tensor TreeMeshGPTImpl::logits_z(const torch::Tensor& h) { return run_head(head_coord1, h); }
 
 torch::Tensor TreeMeshGPTImpl::logits_y(const torch::Tensor& h, const torch::Tensor& z) {
-  return head_coord2->forward(torch::cat({h, coord1_emb->forward(z)}, -1));
+  return run_head(head_coord2, torch::cat({h, coord1_emb->forward(z)}, -1));
 }
 
 torch::Tensor TreeMeshGPTImpl::logits_x(const torch::Tensor& h, const torch::Tensor& z, const torch::Tensor& y) {
-  return head_coord3->forward(torch::cat({h, coord1_emb->forward(z), coord2_emb->forward(y)}, -1));
+  return run_head(head_coord3, torch::cat({h, coord1_emb->forward(z), coord2_emb->forward(y)}, -1));
 }
 
 void TreeMeshGPTImpl::to_dtype(torch::Dtype dtype) {
@@ -393,7 +445,9 @@ void KVCache::allocate(int64_t layers, int64_t heads, int64_t head_dim, int64_t 
                        torch::TensorOptions options) {
   k.clear();
   v.clear();
-  options = options.dtype(torch::kFloat);  // fp32 K/V whatever the weights' dtype (see step)
+  // bf16 stays bf16 (the keys and values of a bf16 model are bf16 already, so this loses
+  // nothing and halves the bytes each step reads); anything else is held in fp32
+  if (c10::typeMetaToScalarType(options.dtype()) != torch::kBFloat16) options = options.dtype(torch::kFloat);
   for (int64_t l = 0; l < layers; ++l) {
     k.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));
     v.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));

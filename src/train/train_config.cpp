@@ -42,6 +42,7 @@ std::string train_config_to_json(const TrainConfig& c) {
   j["bf16"] = c.bf16;
   j["seed"] = c.seed;
   j["stop_loss"] = c.stop_loss;
+  j["init_weights"] = c.init_weights;
   j["checkpoint_every"] = c.checkpoint_every;
   j["val_every"] = c.val_every;
   j["val_samples"] = c.val_samples;
@@ -120,6 +121,7 @@ TrainConfig train_config_from_json(const std::string& text, const std::string& w
       c.seed = v.get<uint64_t>();
     }
     else if (k == "stop_loss") number(c.stop_loss);
+    else if (k == "init_weights") string(c.init_weights);
     else if (k == "checkpoint_every") integer(c.checkpoint_every);
     else if (k == "val_every") integer(c.val_every);
     else if (k == "val_samples") integer(c.val_samples);

@@ -14,6 +14,7 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/model/model_weights.hpp"
 #include "treemesh/model/training_forward.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 #include "treemesh/train/distributed.hpp"
@@ -288,6 +289,15 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
     const std::string ck = latest_checkpoint(out_str);
     if (!ck.empty()) load_checkpoint(ck, model, opt, cfg, world, step);
     else if (lead) std::fprintf(stderr, "train: %s has no checkpoint yet; starting at step 0\n", out_str.c_str());
+  }
+  if (step == 0 && !cfg.init_weights.empty()) {  // warm start: weights only, fresh optimizer
+    LoadOptions lo;
+    lo.expect = &cfg.model;
+    auto init = load_model(cfg.init_weights, lo);
+    torch::NoGradGuard ng;
+    auto src = init.model->named_parameters(true);
+    for (auto& p : model->named_parameters(true)) p.value().copy_(src[p.key()]);
+    if (lead) std::fprintf(stderr, "train: starting from the weights in %s\n", cfg.init_weights.c_str());
   }
   if (group) {  // every rank starts from rank 0's weights
     std::vector<torch::Tensor> p;

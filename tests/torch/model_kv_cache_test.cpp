@@ -3,6 +3,7 @@
 
 #include "model_test_util.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/model/gemv.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh {
@@ -48,6 +49,43 @@ TEST(ModelKvCache, StepLogitsEqualFullForwardAtEveryPosition) {
   EXPECT_LT((only - with).abs().max().item<double>(), 1e-4);
 }
 
+// A bf16 model's keys and values are bf16 already: holding them in a bf16 cache (half the
+// bytes) gives the same hidden states as an fp32 cache, on the AVX-512 kernel and on the
+// LibTorch fallback.
+TEST(ModelKvCache, Bf16CacheEqualsFp32CacheForABf16Model) {
+  init_torch_threads();
+  torch::manual_seed(5);
+  auto cfg = model_preset("tiny");
+  cfg.latent_queries = 48;
+  TreeMeshGPT m(cfg);
+  m->eval();
+  m->to_dtype(torch::kBFloat16);
+  torch::NoGradGuard ng;
+  auto prefix = torch::randn({1, cfg.latent_queries, cfg.width}).to(torch::kBFloat16);
+  const int64_t N = 24, P = prefix.size(1);
+  auto inputs = torch::randn({1, N, cfg.width}).to(torch::kBFloat16);
+  for (bool fast : {true, false}) {
+    set_fast_gemv(fast);
+    KVCache c16, c32;
+    c16.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(torch::kBFloat16));
+    c32.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(torch::kFloat));
+    ASSERT_EQ(c16.k[0].scalar_type(), torch::kBFloat16);
+    EXPECT_EQ(2 * c16.bytes(), c32.bytes());
+    m->decoder->prefill(c16, prefix);
+    m->decoder->prefill(c32, prefix);
+    double worst = 0, scale = 0;
+    for (int64_t s = 0; s < N; ++s) {
+      auto a = m->decoder->step(c16, inputs.narrow(1, s, 1), P + s).to(torch::kFloat);
+      auto b = m->decoder->step(c32, inputs.narrow(1, s, 1), P + s).to(torch::kFloat);
+      worst = std::max(worst, (a - b).abs().max().item<double>());
+      scale = std::max(scale, b.abs().max().item<double>());
+    }
+    EXPECT_GT(scale, 0.1);
+    EXPECT_LT(worst, 1e-6 * (1 + scale)) << (fast ? "AVX-512 kernel" : "LibTorch fallback");
+  }
+  set_fast_gemv(true);
+}
+
 TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {
   auto cfg = model_preset("tiny");
   cfg.latent_queries = 8;
@@ -60,6 +98,40 @@ TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 1, cfg.width}), 10), Error);
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 1, cfg.width}), 9), Error);  // skips slot 8
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 1, cfg.width}), 3), Error);  // a prefix slot
+}
+
+// The single-query attention kernels against LibTorch's softmax attention, for the head
+// widths with a register path (32, 64, 96, 128), one without (48), lengths that are not a
+// multiple of the 16-lane exp, and scores large enough to need the max shift.
+TEST(ModelGemv, AttendOneMatchesSoftmaxAttention) {
+  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512 on this CPU";
+  torch::manual_seed(6);
+  auto split = [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+    split_rows_openmp(rows, 2, 1, ctx, body);
+  };
+  for (int64_t width : {32, 48, 64, 96, 128})
+    for (int64_t len : {1, 17, 300}) {
+      const int64_t heads = 3, capacity = len + 5;
+      auto K = torch::randn({heads, capacity, width}) * 3, V = torch::randn({heads, capacity, width});
+      auto q = torch::randn({heads, width});
+      const float scale = 1.0f / std::sqrt(float(width));
+      auto want = torch::matmul(
+          torch::softmax(torch::matmul(q.unsqueeze(1), K.narrow(1, 0, len).transpose(1, 2)) * scale, -1),
+          V.narrow(1, 0, len)).squeeze(1);
+      auto out = torch::empty({heads, width}), scratch = torch::empty({heads * len});
+      attend_one_fp32(K.data_ptr<float>(), V.data_ptr<float>(), q.data_ptr<float>(), out.data_ptr<float>(),
+                      scratch.data_ptr<float>(), heads, capacity, len, width, scale, split);
+      EXPECT_LT((out - want).abs().max().item<double>(), 1e-5) << width << " " << len;
+      // bf16 cache: the same numbers as fp32 over the bf16-rounded keys and values
+      auto Kb = K.to(torch::kBFloat16), Vb = V.to(torch::kBFloat16);
+      auto want_b = torch::matmul(torch::softmax(torch::matmul(q.unsqueeze(1), Kb.to(torch::kFloat).narrow(1, 0, len)
+                                                                                .transpose(1, 2)) * scale, -1),
+                                  Vb.to(torch::kFloat).narrow(1, 0, len)).squeeze(1);
+      attend_one_bf16(reinterpret_cast<const uint16_t*>(Kb.data_ptr()), reinterpret_cast<const uint16_t*>(Vb.data_ptr()),
+                      q.data_ptr<float>(), out.data_ptr<float>(), scratch.data_ptr<float>(), heads, capacity, len,
+                      width, scale, split);
+      EXPECT_LT((out - want_b).abs().max().item<double>(), 1e-5) << "bf16 " << width << " " << len;
+    }
 }
 
 }  // namespace

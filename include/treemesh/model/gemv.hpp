@@ -20,11 +20,33 @@ void gemv_bf16(const uint16_t* W, const uint16_t* x, const uint16_t* b, uint16_t
                RowSplitter split);
 void gemv_fp32(const float* W, const float* x, const float* b, float* y, int64_t out, int64_t in, RowSplitter split);
 
+// Several products with the same x (a layer's q, k and v) in one split: the parts' rows are
+// numbered one after another, so one parallel region covers them all. W: [out, in] row-major
+// per part; bf16 selects uint16 bf16 patterns for W, b, x and y, else fp32.
+struct GemvPart {
+  const void* W;
+  const void* b;  // may be null
+  void* y;
+  int64_t out;
+};
+void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split);
+
+// A RowSplitter body over [0, rows) run as one contiguous range per thread, ranges made of
+// whole `align`-row units, in one OpenMP parallel region (LibTorch's at::parallel_for costs
+// about a third of the GEMV bandwidth here); serial without OpenMP, inside a parallel region
+// or for fewer than 2 * align rows. [O(1) + the body]
+void split_rows_openmp(int64_t rows, int threads, int64_t align, void* ctx, void (*body)(void*, int64_t, int64_t));
+
 // Single-query attention of one layer over an fp32 cache: per head hh, scores = K_hh q_hh *
 // scale, softmax, out_hh = sum_j p_j V_hh[j]. K, V: [heads, capacity, width] (rows [0, len)
 // used); q, out: [heads * width]; scratch: [heads * len]. Heads split over the threads.
 // [O(heads * len * width)]
 void attend_one_fp32(const float* K, const float* V, const float* q, float* out, float* scratch, int64_t heads,
                      int64_t capacity, int64_t len, int64_t width, float scale, RowSplitter split);
+// The same over a bf16 cache (uint16 bit patterns), widened exactly to fp32 as it is read:
+// half the bytes of an fp32 cache, and the same result when the keys/values were bf16
+// already (they are, with bf16 weights). [O(heads * len * width)]
+void attend_one_bf16(const uint16_t* K, const uint16_t* V, const float* q, float* out, float* scratch,
+                     int64_t heads, int64_t capacity, int64_t len, int64_t width, float scale, RowSplitter split);
 
 }  // namespace treemesh

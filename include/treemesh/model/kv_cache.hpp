@@ -15,9 +15,10 @@ struct KVCache {
   int64_t prefix_len = 0;           // slots [0, prefix_len) hold the point-cloud prefix
   int64_t length = 0;               // slots [0, length) are valid
 
-  // Allocates `layers` K/V tensors of capacity slots (uninitialised), always fp32 (bf16
-  // weights too): LibTorch 1.13's CPU bf16 batched matmul is a slow reference kernel, and
-  // fp32 keeps the attention logits exact. Options give the device. [O(capacity)]
+  // Allocates `layers` K/V tensors of capacity slots (uninitialised) in bf16 when options
+  // ask for bf16 (a bf16 model's keys and values are bf16 already: half the bytes, the same
+  // numbers), otherwise fp32. Attention arithmetic is fp32 either way. Options give the
+  // device. [O(capacity)]
   void allocate(int64_t layers, int64_t heads, int64_t head_dim, int64_t capacity_slots,
                 torch::TensorOptions options);
   // Bytes held by all K and V tensors.

@@ -23,6 +23,7 @@ struct TrainConfig {
   // model
   std::string preset = "small";
   ModelConfig model = model_preset("small");  // from preset, then the "model" object
+  std::string init_weights;          // a fresh run (step 0) starts from these weights (.tmw/.pt)
   // optimization
   int64_t steps = 1000;              // optimizer steps
   int64_t batch = 1;                 // samples per micro-batch per process
