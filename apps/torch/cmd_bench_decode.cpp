@@ -26,23 +26,32 @@ struct BenchArgs {
   std::string device = "cpu";
 };
 
-// Best of a few copies and triads over 512 MiB arrays (bytes moved / s). [O(size)]
-std::pair<double, double> measure_bandwidth(torch::Device dev) {
+struct Bandwidth {
+  double copy = 0, triad = 0, read = 0;  // bytes moved / s, best seen
+  double best() const { return std::max({copy, triad, read}); }
+};
+
+// Best of a few copies, triads and sums over 512 MiB arrays (bytes moved / s). Decoding is
+// a read stream, so the sum (reads only) is the fairest ceiling; all three are kept because
+// this machine's bandwidth varies with its neighbours, and the fraction is against the best
+// seen. [O(size)]
+void measure_bandwidth(torch::Device dev, Bandwidth& bw) {
   const int64_t n = 128 * 1024 * 1024;  // floats: 512 MiB per array
   auto o = torch::TensorOptions().dtype(torch::kFloat).device(dev);
   auto a = torch::ones({n}, o), b = torch::ones({n}, o), c = torch::ones({n}, o);
-  double copy = 0, triad = 0;
   for (int r = 0; r < 4; ++r) {
     auto t = Clock::now();
     b.copy_(a);
     if (dev.is_cuda()) b.sum().item<float>();
-    copy = std::max(copy, 2.0 * 4 * n / seconds_since(t));
+    bw.copy = std::max(bw.copy, 2.0 * 4 * n / seconds_since(t));
     t = Clock::now();
     torch::add_out(a, b, c, 2.0);  // a = b + 2c
     if (dev.is_cuda()) a.sum().item<float>();
-    triad = std::max(triad, 3.0 * 4 * n / seconds_since(t));
+    bw.triad = std::max(bw.triad, 3.0 * 4 * n / seconds_since(t));
+    t = Clock::now();
+    a.sum().item<float>();
+    bw.read = std::max(bw.read, 4.0 * n / seconds_since(t));
   }
-  return {copy, triad};
 }
 
 // Bytes of the weights one decode step reads: decoder, input embedding, three heads.
@@ -73,8 +82,8 @@ int run_bench(const BenchArgs& a) {
       if (!item.empty()) starts.push_back(std::stoll(item));
   }
   if (starts.empty()) fail("--at: no step given");
-  auto [copy_bw, triad_bw] = measure_bandwidth(dev);
-  const double machine_bw = std::max(copy_bw, triad_bw);
+  Bandwidth bw;
+  measure_bandwidth(dev, bw);
 
   ModelConfig cfg = model_preset(a.preset);
   torch::manual_seed(0);
@@ -108,8 +117,6 @@ int run_bench(const BenchArgs& a) {
   out["parameters"] = parameter_count(cfg);
   out["step_weight_bytes"] = weight_bytes;
   out["prefill_seconds"] = prefill_s;
-  out["bandwidth_copy_GBps"] = copy_bw / 1e9;
-  out["bandwidth_triad_GBps"] = triad_bw / 1e9;
   out["windows"] = nlohmann::json::array();
   for (int64_t s0 : starts) {
     // one full token step: input embedding, decoder step, z, y and x heads; the time of each
@@ -147,12 +154,19 @@ int run_bench(const BenchArgs& a) {
     w["ms_per_token"] = sec * 1e3;
     w["kv_bytes_read"] = kv;
     w["achieved_GBps"] = double(weight_bytes + kv) / sec / 1e9;
-    w["bandwidth_fraction"] = double(weight_bytes + kv) / sec / machine_bw;
-    w["weights_only_fraction"] = double(weight_bytes) / sec / machine_bw;
     w["ms_embed"] = parts[0] * 1e3 / double(a.window);
     w["ms_decoder"] = parts[1] * 1e3 / double(a.window);
     w["ms_heads"] = parts[2] * 1e3 / double(a.window);
     out["windows"].push_back(w);
+  }
+  measure_bandwidth(dev, bw);  // again: the best of before and after the windows
+  out["bandwidth_copy_GBps"] = bw.copy / 1e9;
+  out["bandwidth_triad_GBps"] = bw.triad / 1e9;
+  out["bandwidth_read_GBps"] = bw.read / 1e9;
+  for (auto& w : out["windows"]) {
+    const double sec = w["ms_per_token"].get<double>() / 1e3;
+    w["bandwidth_fraction"] = double(weight_bytes + w["kv_bytes_read"].get<int64_t>()) / sec / bw.best();
+    w["weights_only_fraction"] = double(weight_bytes) / sec / bw.best();
   }
   if (a.json) {
     std::printf("%s\n", out.dump(2).c_str());
@@ -160,8 +174,8 @@ int run_bench(const BenchArgs& a) {
     std::printf("bench decode: %s %s on %s, %d threads, %s GEMV, prefix %lld (prefill %.1f s)\n", a.preset.c_str(),
                 a.bf16 ? "bf16" : "fp32", a.device.c_str(), at::get_num_threads(),
                 fast_gemv_enabled() ? "treemesh AVX-512" : "torch", (long long)P, prefill_s);
-    std::printf("memory bandwidth: copy %.1f GB/s, triad %.1f GB/s; weights read per step %.1f MB\n", copy_bw / 1e9,
-                triad_bw / 1e9, double(weight_bytes) / 1e6);
+    std::printf("memory bandwidth (best before/after): copy %.1f GB/s, triad %.1f GB/s, read %.1f GB/s; weights read "
+                "per step %.1f MB\n", bw.copy / 1e9, bw.triad / 1e9, bw.read / 1e9, double(weight_bytes) / 1e6);
     for (auto& w : out["windows"])
       std::printf("step %6lld: %8.2f tokens/s  %8.2f ms/token  KV %.1f MB  %.2f GB/s = %.1f%% of bandwidth\n",
                   (long long)w["step"].get<int64_t>(), w["tokens_per_second"].get<double>(),
