@@ -245,5 +245,38 @@ TEST(DatasetCli, StatsAndBadInput) {
   fs::remove(dir.string() + ".out");
 }
 
+// dataset export writes every sample of a split as a mesh that reads back with the sample's
+// face count, plus the licence list; a split with no samples is refused.
+TEST(DatasetCli, ExportWritesEachSampleOfASplit) {
+  fs::path dir = temp_dir("export"), out = temp_dir("export_out");
+  build_dataset(fixture_options(dir));
+  const Dataset d = Dataset::open(dir.string());
+  const auto evals = d.split("eval");
+  ASSERT_FALSE(evals.empty());
+  const std::string cli = TREEMESH_CLI;
+  std::string cmd = cli + " dataset export " + dir.string() + " -o " + out.string() + " --split eval > " +
+                    out.string() + ".out 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(out.string() + ".out");
+  const std::string listing = slurp((out / "SAMPLES.tsv").string());
+  int64_t files = 0;
+  for (auto& e : fs::directory_iterator(out)) {
+    if (e.path().extension() != ".obj") continue;
+    ++files;
+    const int64_t index = std::stoll(e.path().filename().string().substr(0, 5));
+    EXPECT_EQ(d.sample(index).split, "eval");
+    EXPECT_EQ(int64_t(read_mesh(e.path().string()).F.size()), d.sample(index).faces) << e.path();
+    EXPECT_NE(listing.find(e.path().filename().string() + "\t"), std::string::npos);
+    EXPECT_NE(listing.find(d.sample(index).license), std::string::npos);
+  }
+  EXPECT_EQ(files, int64_t(evals.size()));
+  cmd = cli + " dataset export " + dir.string() + " -o " + out.string() + " --split nosuch > " + out.string() +
+        ".out 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 1);
+  EXPECT_NE(slurp(out.string() + ".out").find("split 'nosuch' has no samples"), std::string::npos);
+  fs::remove_all(dir);
+  fs::remove_all(out);
+  fs::remove(out.string() + ".out");
+}
+
 }  // namespace
 }  // namespace treemesh
