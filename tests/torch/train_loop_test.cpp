@@ -14,7 +14,9 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/model/treemeshgpt.hpp"
 #include "treemesh/train/distributed.hpp"
+#include "treemesh/train/export_weights.hpp"
 #include "treemesh/train/trainer.hpp"
 
 namespace treemesh {
@@ -108,6 +110,49 @@ TEST(TrainLoop, ResumeContinuesTheSameLossCurveBitwise) {
   EXPECT_EQ(n, 2);
   fs::remove_all(straight);
   fs::remove_all(split);
+}
+
+// init_weights: a fresh run starts from an exported model (one step at a vanishing learning
+// rate leaves the weights where the file put them, far from a fresh initialisation); a file
+// of another config is refused naming it.
+TEST(TrainLoop, InitWeightsStartsFromTheFile) {
+  TrainConfig c = small_config();
+  c.steps = 4;
+  RunData run(c);
+  const std::string a = temp_dir("init_a"), b = temp_dir("init_b");
+  train_model(c, run.data, a, false);
+  TreeMeshGPT trained = load_checkpoint_model(latest_checkpoint(a), c.model);
+  const std::string weights = a + "/trained.tmw";
+  export_weights(*trained, weights, "fp32");
+
+  TrainConfig w = c;
+  w.init_weights = weights;
+  w.steps = 1, w.warmup = 0, w.lr = 1e-12, w.min_lr = 0, w.checkpoint_every = 1, w.val_samples = 0;
+  w.seed = 99;  // another seed: a fresh init would differ
+  train_model(w, run.data, b, false);
+  TreeMeshGPT started = load_checkpoint_model(latest_checkpoint(b), c.model);
+  torch::manual_seed(99);
+  TreeMeshGPT fresh(c.model);
+  auto want = trained->named_parameters(true), fresh_p = fresh->named_parameters(true);
+  double worst = 0, fresh_diff = 0;
+  for (auto& p : started->named_parameters(true)) {
+    worst = std::max(worst, (p.value() - want[p.key()]).abs().max().item<double>());
+    fresh_diff = std::max(fresh_diff, (p.value() - fresh_p[p.key()]).abs().max().item<double>());
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_GT(fresh_diff, 1e-2);
+
+  TrainConfig other = w;
+  other.model.width = 96;
+  try {
+    train_model(other, run.data, temp_dir("init_c"), false);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(weights), std::string::npos) << e.what();
+  }
+  fs::remove_all(a);
+  fs::remove_all(b);
+  fs::remove_all(temp_dir("init_c"));
 }
 
 TEST(TrainLoop, ResumeRefusesAMismatchedCheckpoint) {
