@@ -8,6 +8,7 @@
 #include "model_cli_util.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/mesh/orient.hpp"
 #include "treemesh/model/generate.hpp"
 #include "treemesh/model/point_input.hpp"
 
@@ -24,7 +25,7 @@ struct GenerateArgs {
   int64_t points = 0;
   std::string sampling = "uniform";
   int64_t max_faces = 0, max_steps = 0, decimate = 0;
-  bool greedy = false, paper = false, quiet = false;
+  bool greedy = false, paper = false, quiet = false, no_fix_normals = false;
   double n_eos = 0.25;
 };
 
@@ -66,6 +67,12 @@ int run_generate(const GenerateArgs& a) {
   if (!a.quiet) std::fprintf(stderr, "\n");
   Mesh out = assemble_output(r.mesh);
   if (out.F.empty()) fail("{}: no faces generated ({} steps, stopped by {})", a.input, r.steps, r.stop_reason);
+  if (!a.no_fix_normals) {  // the reference's final trimesh fix_normals()
+    OrientReport o = fix_normals(out);
+    if (!a.quiet && (o.flipped || o.inverted))
+      std::fprintf(stderr, "fix-normals: %lld faces flipped for consistent winding%s\n", (long long)o.flipped,
+                   o.inverted ? ", then all inverted (negative volume)" : "");
+  }
   write_mesh(out, a.output);
   std::printf("%s: %zu faces, %zu vertices, %lld steps in %.1f s (%.1f tokens/s), stopped by %s\n", a.output.c_str(),
               out.F.size(), out.V.size(), (long long)r.steps, r.seconds, double(r.steps) / std::max(1e-9, r.seconds),
@@ -90,6 +97,8 @@ const bool registered = add_command("generate", "generate a mesh from a point cl
   sub.add_option("--n-eos", a->n_eos, "EOS logit bias added per new component")->capture_default_str();
   sub.add_flag("--greedy", a->greedy, "argmax decoding (no sampling)");
   sub.add_flag("--paper", a->paper, "paper settings: top-k 5, temperatures 1 / 0.4 / 0.2 at stack 10 / 30");
+  sub.add_flag("--no-fix-normals", a->no_fix_normals,
+               "keep the generated winding (default: make it consistent, then outward, as the reference)");
   sub.add_flag("--quiet,-q", a->quiet, "no progress line");
   return [a] { return run_generate(*a); };
 });
