@@ -381,7 +381,11 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
 
   bool converged = false;
   while (step < cfg.steps && !converged) {
-    if (hooks.interrupt && hooks.interrupt->load()) break;
+    // A stop request (Ctrl-C, SIGTERM) on one rank must stop every rank at the same step, or
+    // the others would wait forever in the next all-reduce: with a group it travels with the
+    // step's counts below.
+    const bool stop_requested = hooks.interrupt && hooks.interrupt->load();
+    if (stop_requested && !group) break;
     if (hooks.stop_after > 0 && calls >= hooks.stop_after) break;
     const auto t0 = std::chrono::steady_clock::now();
     const double wait0 = loader.wait_seconds();
@@ -397,10 +401,16 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
         micro[size_t(m)].push_back(std::move(e));
       }
     if (group) {
-      std::vector<torch::Tensor> t{torch::tensor({counts.pos, counts.vpos, counts.samples}, torch::kDouble)};
+      std::vector<torch::Tensor> t{
+          torch::tensor({counts.pos, counts.vpos, counts.samples, stop_requested ? 1.0 : 0.0}, torch::kDouble)};
       group->all_reduce_sum(t);
       auto a = t[0].accessor<double, 1>();
       counts.pos = a[0], counts.vpos = a[1], counts.samples = a[2];
+      if (a[3] > 0) {
+        if (lead) std::fprintf(stderr, "\ntrain: stop requested on %g rank(s); all ranks stop at step %lld\n", a[3],
+                               (long long)step);
+        break;
+      }
     }
     const double lr = learning_rate(cfg, step);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -209,6 +210,54 @@ int run_cli(const std::vector<std::string>& args, const std::vector<std::string>
   int st = 0;
   ::waitpid(pid, &st, 0);
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+// Ctrl-C on one rank only: every rank stops after the same step (the request travels with
+// the step's all-reduce), rank 0 checkpoints there, and nobody hangs in a collective.
+TEST(TrainLoop, AStopOnOneRankStopsEveryRankAtTheSameStep) {
+  if (!distributed_available()) GTEST_SKIP() << "built without Gloo headers (libgloo-dev)";
+  TrainConfig c = small_config();
+  c.steps = 5000, c.checkpoint_every = 10000, c.val_every = 10000;
+  const std::string cfg_path = temp_dir("stop_cfg") + ".json";
+  write_file_atomic(cfg_path, train_config_to_json(c));
+  const std::string multi = temp_dir("stop_multi");
+  const std::string port = "MASTER_PORT=" + std::to_string(29500 + (::getpid() + 7) % 20000);
+  pid_t p0 = 0, p1 = 0;
+  run_cli({"train", "--config", cfg_path, "--batch", "1", "--out", multi, "-q"},
+          {"RANK=0", "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1", port}, &p0);
+  run_cli({"train", "--config", cfg_path, "--batch", "1", "--out", multi + "_rank1", "-q"},
+          {"RANK=1", "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1", port}, &p1);
+  auto wait_for = [](pid_t pid, int seconds, int* status) {
+    for (int i = 0; i < seconds * 10; ++i) {
+      if (::waitpid(pid, status, WNOHANG) == pid) return true;
+      ::usleep(100000);
+    }
+    return false;
+  };
+  bool started = false;
+  for (int i = 0; i < 1200 && !started; ++i) {  // until rank 0 has logged 3 steps
+    started = fs::exists(multi + "/log.jsonl") && read_log(multi).size() >= 3;
+    if (!started) ::usleep(100000);
+  }
+  ASSERT_TRUE(started) << "the two ranks did not start training";
+  ::kill(p1, SIGINT);
+  int s0 = 0, s1 = 0;
+  const bool done1 = wait_for(p1, 120, &s1), done0 = wait_for(p0, 120, &s0);
+  if (!done0 || !done1) {
+    ::kill(p0, SIGKILL), ::kill(p1, SIGKILL);
+    ::waitpid(p0, &s0, 0), ::waitpid(p1, &s1, 0);
+    FAIL() << "a rank kept running after the other was interrupted";
+  }
+  EXPECT_TRUE(WIFEXITED(s0) && WEXITSTATUS(s0) == 0);
+  EXPECT_TRUE(WIFEXITED(s1) && WEXITSTATUS(s1) == 0);
+  const int64_t logged = int64_t(read_log(multi).size());
+  EXPECT_LT(logged, c.steps);
+  int64_t at = 0;
+  EXPECT_FALSE(latest_checkpoint(multi, &at).empty());
+  EXPECT_EQ(at, logged);  // the checkpoint is of the last step every rank did
+  fs::remove_all(multi);
+  fs::remove_all(multi + "_rank1");
+  fs::remove(cfg_path);
 }
 
 TEST(TrainLoop, TwoProcessesMatchOneProcessWithTheCombinedBatch) {
