@@ -313,15 +313,4 @@ void split_rows_openmp(int64_t rows, int threads, int64_t align, void* ctx, RowB
 bool gemv_available_fp32() { return __builtin_cpu_supports("avx512f"); }
 bool gemv_available_bf16() { return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bf16"); }
 
-void gemv_bf16(const uint16_t* W, const uint16_t* x, const uint16_t* b, uint16_t* y, int64_t out, int64_t in,
-               RowSplitter split) {
-  Bf16Job j{W, x, b, y, in};
-  split(out, &j, bf16_rows);
-}
-
-void gemv_fp32(const float* W, const float* x, const float* b, float* y, int64_t out, int64_t in, RowSplitter split) {
-  F32Job j{W, x, b, y, in};
-  split(out, &j, fp32_rows);
-}
-
 }  // namespace treemesh

@@ -242,18 +242,6 @@ bool fast_gemv_applies(const torch::nn::Linear& lin, const torch::Tensor& x) {
 void set_fast_gemv(bool on) { g_fast_gemv = on; }
 bool fast_gemv_enabled() { return g_fast_gemv; }
 
-torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x) {
-  if (!fast_gemv_applies(lin, x)) return lin->forward(x);
-  const auto& W = lin->weight;
-  const bool has_bias = lin->bias.defined() && lin->bias.numel() > 0;
-  auto shape = x.sizes().vec();
-  shape.back() = W.size(0);
-  auto y = torch::empty(shape, x.options());
-  GemvPart part{W.data_ptr(), has_bias ? lin->bias.data_ptr() : nullptr, y.data_ptr(), W.size(0)};
-  gemv_parts(&part, 1, x.data_ptr(), W.size(1), W.scalar_type() == torch::kBFloat16, split_rows);
-  return y;
-}
-
 std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linear*> lins, const torch::Tensor& x) {
   std::vector<torch::Tensor> out;
   bool fast = true;
@@ -275,6 +263,8 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
              split_rows);
   return out;
 }
+
+torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x) { return decode_linears({&lin}, x)[0]; }
 
 torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int64_t slot) {
   if (slot < cache.prefix_len || slot >= cache.capacity)

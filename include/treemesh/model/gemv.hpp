@@ -13,16 +13,13 @@ namespace treemesh {
 bool gemv_available_fp32();
 bool gemv_available_bf16();
 
-// W, x, b, y as raw arrays; bf16 values are uint16 bit patterns. b may be null.
-// parallel_for: the caller's splitter over [0, out) rows (at::parallel_for in practice).
+// The caller's splitter: runs body(ctx, begin, end) over ranges covering [0, rows).
 using RowSplitter = void (*)(int64_t rows, void* ctx, void (*body)(void* ctx, int64_t begin, int64_t end));
-void gemv_bf16(const uint16_t* W, const uint16_t* x, const uint16_t* b, uint16_t* y, int64_t out, int64_t in,
-               RowSplitter split);
-void gemv_fp32(const float* W, const float* x, const float* b, float* y, int64_t out, int64_t in, RowSplitter split);
 
 // Several products with the same x (a layer's q, k and v) in one split: the parts' rows are
-// numbered one after another, so one parallel region covers them all. W: [out, in] row-major
-// per part; bf16 selects uint16 bf16 patterns for W, b, x and y, else fp32.
+// numbered one after another, so one parallel region covers them all (one part: a plain
+// GEMV). W: [out, in] row-major per part; bf16 selects uint16 bf16 bit patterns for W, b, x
+// and y, else fp32. split: the caller's splitter over the rows.
 struct GemvPart {
   const void* W;
   const void* b;  // may be null

@@ -235,6 +235,9 @@ std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& 
 // y = lin(x) for one position on the CPU with the AVX-512 GEMV kernels (gemv.hpp) when
 // possible (no grad, contiguous, same dtype), else lin->forward(x). x [.., in] with one row.
 torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x);
+// Several linears of the same x (a layer's q, k, v) in one parallel region; each falls back
+// to forward() unless all can use the GEMV kernels.
+std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linear*> lins, const torch::Tensor& x);
 // The GEMV kernels are on unless TREEMESH_TORCH_GEMV is set; this switches them.
 void set_fast_gemv(bool on);
 bool fast_gemv_enabled();
