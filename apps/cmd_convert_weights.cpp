@@ -9,9 +9,9 @@
 
 #include "command.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/state_dict_layout.hpp"
-#include "treemesh/model/weights_file.hpp"
-#include "treemesh/model/weights_source.hpp"
+#include "treemesh/ckpt/state_dict_layout.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
+#include "treemesh/ckpt/weights_source.hpp"
 
 namespace {
 

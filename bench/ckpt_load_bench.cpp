@@ -13,8 +13,8 @@
 #include <memory>
 #include <vector>
 
-#include "treemesh/model/weights_file.hpp"
-#include "treemesh/model/weights_source.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
+#include "treemesh/ckpt/weights_source.hpp"
 
 namespace {
 

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/torch_checkpoint.hpp"
-#include "treemesh/model/weights_file.hpp"
+#include "treemesh/ckpt/torch_checkpoint.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string bytes(reinterpret_cast<const char*>(data), size);

@@ -6,6 +6,10 @@ file(GLOB CORE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/data/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/ckpt/*.cpp)
+# The model's sizes and state-dict layout need no LibTorch: they live in the core library so
+# that checkpoint tools, inspect-model and config checks stay light.
+set(MODEL_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/model/model_config.cpp)
+list(APPEND CORE_SOURCES ${MODEL_CORE_SOURCES})
 add_library(treemesh_core STATIC ${CORE_SOURCES})
 target_include_directories(treemesh_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(treemesh_core
@@ -38,6 +42,7 @@ if(TREEMESH_WITH_TORCH)
   file(GLOB TORCH_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/model/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/train/*.cpp)
+  list(REMOVE_ITEM TORCH_SOURCES ${MODEL_CORE_SOURCES})
   if(TORCH_SOURCES)
     add_library(treemesh_torch STATIC ${TORCH_SOURCES})
     target_link_libraries(treemesh_torch PUBLIC treemesh_core ${TORCH_LIBRARIES})

@@ -1,6 +1,6 @@
 // DType names and sizes, and the fp32 <-> fp16 / bf16 / fp64 conversions used when weights
 // are converted or loaded into a model of another precision.
-#include "treemesh/model/dtype.hpp"
+#include "treemesh/ckpt/dtype.hpp"
 
 #include <bit>
 #include <cmath>

@@ -2,7 +2,7 @@
 // mark stack, values in an arena. Accepted globals: collections.OrderedDict,
 // torch._utils._rebuild_tensor_v2, torch._utils._rebuild_parameter and the typed storage
 // classes torch.{Float,Half,BFloat16,Double,Long,Int,Short,Char,Byte,Bool}Storage.
-#include "treemesh/model/restricted_unpickler.hpp"
+#include "treemesh/ckpt/restricted_unpickler.hpp"
 
 #include <cstring>
 #include <unordered_map>

@@ -1,10 +1,10 @@
 // The reference state-dict layout, its validator and config inference from shapes.
-#include "treemesh/model/state_dict_layout.hpp"
+#include "treemesh/ckpt/state_dict_layout.hpp"
 
 #include <unordered_map>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/dtype.hpp"
+#include "treemesh/ckpt/dtype.hpp"
 
 namespace treemesh {
 

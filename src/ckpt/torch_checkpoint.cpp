@@ -1,6 +1,6 @@
 // TorchCheckpoint: zip archive + restricted data.pkl interpretation -> tensor records whose
 // bytes are copied from the archive straight into caller memory.
-#include "treemesh/model/torch_checkpoint.hpp"
+#include "treemesh/ckpt/torch_checkpoint.hpp"
 
 #include <algorithm>
 #include <cstring>
@@ -8,8 +8,8 @@
 #include <unordered_map>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/restricted_unpickler.hpp"
-#include "treemesh/model/zip_reader.hpp"
+#include "treemesh/ckpt/restricted_unpickler.hpp"
+#include "treemesh/ckpt/zip_reader.hpp"
 
 namespace treemesh {
 namespace {

@@ -1,5 +1,5 @@
 // .tmw writer (streaming temp file + fsync + rename) and reader (pread into caller memory).
-#include "treemesh/model/weights_file.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

@@ -1,5 +1,5 @@
 // WeightsSource: format detection and a common tensor list over TorchCheckpoint / WeightsFile.
-#include "treemesh/model/weights_source.hpp"
+#include "treemesh/ckpt/weights_source.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -10,8 +10,8 @@
 #include <unordered_map>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/torch_checkpoint.hpp"
-#include "treemesh/model/weights_file.hpp"
+#include "treemesh/ckpt/torch_checkpoint.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
 
 namespace treemesh {
 

@@ -2,7 +2,7 @@
 // locator, central directory headers with ZIP64 extra fields, local headers) and entry
 // reads with pread / raw inflate. Nothing is trusted: every offset and size is checked
 // against the file size before use, and deflate output is capped at the entry's size.
-#include "treemesh/model/zip_reader.hpp"
+#include "treemesh/ckpt/zip_reader.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

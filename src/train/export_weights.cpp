@@ -4,8 +4,8 @@
 #include <nlohmann/json.hpp>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/dtype.hpp"
-#include "treemesh/model/weights_file.hpp"
+#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
 
 namespace treemesh {
 

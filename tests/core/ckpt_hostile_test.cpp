@@ -7,8 +7,8 @@
 
 #include "ckpt_test_util.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/restricted_unpickler.hpp"
-#include "treemesh/model/torch_checkpoint.hpp"
+#include "treemesh/ckpt/restricted_unpickler.hpp"
+#include "treemesh/ckpt/torch_checkpoint.hpp"
 
 using namespace treemesh;
 using ckpt_test::fixture;

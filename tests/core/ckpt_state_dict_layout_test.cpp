@@ -7,8 +7,8 @@
 
 #include "ckpt_test_util.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/state_dict_layout.hpp"
-#include "treemesh/model/weights_source.hpp"
+#include "treemesh/ckpt/state_dict_layout.hpp"
+#include "treemesh/ckpt/weights_source.hpp"
 
 using namespace treemesh;
 using ckpt_test::fixture;

@@ -6,7 +6,7 @@
 
 #include "ckpt_test_util.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/torch_checkpoint.hpp"
+#include "treemesh/ckpt/torch_checkpoint.hpp"
 
 using namespace treemesh;
 using ckpt_test::expected;

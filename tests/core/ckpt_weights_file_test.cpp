@@ -8,9 +8,9 @@
 
 #include "ckpt_test_util.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/torch_checkpoint.hpp"
-#include "treemesh/model/weights_file.hpp"
-#include "treemesh/model/weights_source.hpp"
+#include "treemesh/ckpt/torch_checkpoint.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
+#include "treemesh/ckpt/weights_source.hpp"
 
 using namespace treemesh;
 using ckpt_test::fixture;

@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-#include "treemesh/model/dtype.hpp"
+#include "treemesh/ckpt/dtype.hpp"
 
 namespace treemesh {
 

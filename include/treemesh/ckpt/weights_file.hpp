@@ -24,7 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "treemesh/model/dtype.hpp"
+#include "treemesh/ckpt/dtype.hpp"
 
 namespace treemesh {
 

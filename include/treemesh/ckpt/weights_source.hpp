@@ -10,8 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "treemesh/model/dtype.hpp"
-#include "treemesh/model/state_dict_layout.hpp"
+#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/ckpt/state_dict_layout.hpp"
 
 namespace treemesh {
 
