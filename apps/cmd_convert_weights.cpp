@@ -1,9 +1,11 @@
 // treemesh convert-weights IN -o OUT.tmw [--dtype keep|fp32|bf16|fp16]: PyTorch checkpoint
 // (or .tmw) -> .tmw, one tensor at a time (peak memory: the largest tensor, twice when
-// converting), checked against the reference layout, written atomically.
+// converting), checked against the reference layout, written atomically. The PointEmbed
+// basis is written as the exact fp32 values whatever the input stores or --dtype says.
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 
@@ -24,8 +26,11 @@ int run(const Options& o) {
   using namespace treemesh;
   const auto start = std::chrono::steady_clock::now();
   WeightsSource src = WeightsSource::open(o.input);
-  const StateDictConfig cfg = src.state_dict_config();
-  if (!o.no_check) require_state_dict(src.named_shapes(), cfg, o.input);
+  const ModelConfig cfg = src.model_config();
+  if (!o.no_check) {
+    require_state_dict(src.named_shapes(), cfg, o.input);
+    src.check_point_embed_basis();
+  }
   const bool keep = o.dtype == "keep";
   const DType target = keep ? DType::Float32 : dtype_from_name(o.dtype);
   if (!keep && !dtype_is_floating(target)) fail("--dtype must be keep, fp32, bf16 or fp16");
@@ -36,13 +41,14 @@ int run(const Options& o) {
     WeightsTensor w;
     w.name = t.name;
     w.shape = t.shape;
-    w.dtype = (!keep && dtype_is_floating(t.dtype)) ? target : t.dtype;
+    w.dtype = stored_dtype(t.name, t.dtype, keep ? t.dtype : target);
     table.push_back(std::move(w));
     in_bytes += t.bytes();
   }
   nlohmann::json config = src.config();
   config["format"] = "treemesh-weights";
-  config["state_dict_config"] = cfg;
+  config.erase("state_dict_config");  // legacy sizes (treemesh < 0.2); model_config replaces them
+  config["model_config"] = nlohmann::json::parse(config_to_json(cfg));
   config["converted_from"] = std::filesystem::path(o.input).filename().string();
   config["source_format"] = src.format_name();
   if (!keep) config["dtype"] = dtype_name(target);
@@ -52,11 +58,15 @@ int run(const Options& o) {
   uint64_t done_bytes = 0;
   int last_pct = -1;
   std::vector<unsigned char> buf;
+  const std::vector<float> exact_basis = point_embed_basis();
   for (size_t i = 0; i < src.tensors().size(); ++i) {
     const SourceTensor& t = src.tensors()[i];
     const WeightsTensor& w = out.tensors()[i];
     buf.resize(w.bytes);
-    src.read_as(t, w.dtype, buf.data(), buf.size());
+    if (t.name == kPointEmbedBasisKey && w.dtype == DType::Float32 && buf.size() == exact_basis.size() * sizeof(float))
+      std::memcpy(buf.data(), exact_basis.data(), buf.size());  // the fixed values, not a narrowed copy
+    else
+      src.read_as(t, w.dtype, buf.data(), buf.size());
     out.write_next(buf.data(), buf.size());
     done_bytes += t.bytes();
     const int pct = in_bytes ? static_cast<int>(100 * done_bytes / in_bytes) : 100;

@@ -36,7 +36,7 @@ int run(const Options& o) {
     g.second += n;
     elements += n;
     bytes += t.bytes();
-    if (t.name != "pc_encoder.point_embed.basis") params += n;
+    if (t.name != kPointEmbedBasisKey) params += n;
   }
   j["tensors"] = src.tensors().size();
   j["parameters"] = params;
@@ -51,10 +51,18 @@ int run(const Options& o) {
   }
   bool valid = false;
   try {
-    const StateDictConfig cfg = src.state_dict_config();
-    j["state_dict_config"] = cfg;
-    j["config_source"] = (src.weights_file() && src.config().contains("state_dict_config")) ? "stored" : "inferred from shapes";
+    const ModelConfig cfg = src.model_config();
+    j["model_config"] = nlohmann::json::parse(config_to_json(cfg));
+    j["model"] = describe(cfg);
+    j["config_source"] = (src.weights_file() && src.config().contains("model_config")) ? "stored" : "inferred from shapes";
     const LayoutCheck check = check_state_dict(src.named_shapes(), expected_state_dict(cfg));
+    if (check.ok()) {
+      src.check_point_embed_basis();
+      const SourceTensor* b = src.find(kPointEmbedBasisKey);
+      j["basis"] = b->dtype == DType::Float32 ? "float32, exact"
+                                              : fmt::format("{}, within rounding of the fixed values (loaders use the exact float32 ones)",
+                                                            dtype_name(b->dtype));
+    }
     valid = check.ok();
     j["valid"] = valid;
     j["verdict"] = valid ? fmt::format("matches the reference layout ({} keys)", src.tensors().size()) : check.message();
@@ -72,8 +80,8 @@ int run(const Options& o) {
       for (const auto& s : j["top_level"]) std::printf(" [%s]", s.get<std::string>().c_str());
       std::printf("\n");
     }
-    if (j.contains("state_dict_config"))
-      std::printf("config      %s (%s)\n", describe(j["state_dict_config"].get<StateDictConfig>()).c_str(),
+    if (j.contains("model"))
+      std::printf("config      %s (%s)\n", j["model"].get<std::string>().c_str(),
                   j["config_source"].get<std::string>().c_str());
     std::printf("tensors     %zu, %lld parameters (%.1f M), %.1f MB\n", src.tensors().size(),
                 static_cast<long long>(params), params / 1e6, bytes / 1e6);
@@ -83,6 +91,7 @@ int run(const Options& o) {
     for (const auto& [name, g] : groups)
       std::printf("  %-12s %4lld tensors %12lld elements\n", name.c_str(), static_cast<long long>(g.first),
                   static_cast<long long>(g.second));
+    if (j.contains("basis")) std::printf("basis       %s\n", j["basis"].get<std::string>().c_str());
     std::printf("layout      %s%s\n", valid ? "" : "MISMATCH: ", j["verdict"].get<std::string>().c_str());
   }
   return (o.strict && !valid) ? 1 : 0;

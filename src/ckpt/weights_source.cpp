@@ -75,21 +75,31 @@ const SourceTensor* WeightsSource::find(const std::string& name) const {
 
 std::vector<NamedShape> WeightsSource::named_shapes() const {
   std::vector<NamedShape> out;
-  for (const auto& t : impl_->tensors) out.push_back({t.name, t.shape, t.name == "pc_encoder.point_embed.basis"});
+  for (const auto& t : impl_->tensors) out.push_back({t.name, t.shape, t.name == kPointEmbedBasisKey});
   return out;
 }
 
-StateDictConfig WeightsSource::state_dict_config() const {
-  try {
-    if (impl_->tmw && config().contains("state_dict_config")) return config().at("state_dict_config").get<StateDictConfig>();
-  } catch (const nlohmann::json::exception& e) {
-    fail("{}: bad state_dict_config in the file's config: {}", impl_->path, e.what());
+ModelConfig WeightsSource::model_config() const {
+  const nlohmann::json& j = config();
+  if (impl_->tmw && j.contains("model_config")) return config_from_json(j.at("model_config").dump(), impl_->path);
+  int64_t heads_hint = 0;
+  if (impl_->tmw && j.contains("state_dict_config") && j["state_dict_config"].is_object()) {
+    const auto& h = j["state_dict_config"].value("heads", nlohmann::json());
+    if (h.is_number_integer() && h.get<int64_t>() > 0) heads_hint = h.get<int64_t>();
   }
   try {
-    return infer_state_dict_config(named_shapes());
+    return infer_model_config(named_shapes(), heads_hint);
   } catch (const Error& e) {
     fail("{}: {}", impl_->path, e.what());
   }
+}
+
+void WeightsSource::check_point_embed_basis() const {
+  const SourceTensor* t = find(kPointEmbedBasisKey);
+  if (!t || !dtype_is_floating(t->dtype) || t->numel() != 3 * kPointEmbedFeatures / 2) return;
+  std::vector<float> v(size_t(t->numel()));
+  read_as(*t, DType::Float32, v.data(), v.size() * sizeof(float));
+  treemesh::check_point_embed_basis(v, t->dtype, impl_->path);
 }
 
 void WeightsSource::read(const SourceTensor& t, void* dst, size_t bytes) const {

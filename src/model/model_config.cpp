@@ -1,27 +1,59 @@
-// ModelConfig presets and JSON.
+// ModelConfig: presets, JSON, the state-dict layout it implies, and inference from shapes.
 #include "treemesh/model/model_config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <unordered_map>
 
 #include <nlohmann/json.hpp>
 
+#include "treemesh/ckpt/dtype.hpp"
 #include "treemesh/error.hpp"
 
 namespace treemesh {
 
-void ModelConfig::validate() const {
+void ModelConfig::validate_sizes() const {
   auto need = [](bool ok, const char* what) {
     if (!ok) fail("model config: {}", what);
   };
-  need(width > 0 && width <= 16384, "width must be in 1..16384");
-  need(depth > 0 && depth <= 256, "depth must be in 1..256");
-  need(heads > 0 && heads <= 256, "heads must be in 1..256");
-  need(head_dim > 0 && head_dim <= 1024, "head_dim must be in 1..1024");
-  need(point_width > 0 && point_width <= 8192, "point_width must be in 1..8192");
-  need(latent_queries > 0 && latent_queries <= 65536, "latent_queries must be in 1..65536");
-  need(latent_dim > 0 && latent_dim <= 4096, "latent_dim must be in 1..4096");
-  need(input_points > 0 && input_points <= (1 << 22), "input_points must be in 1..4194304");
+  need(width > 0, "width must be positive");
+  need(depth > 0, "depth must be positive");
+  need(heads > 0, "heads must be positive");
+  need(head_dim > 0, "head_dim must be positive");
+  need(point_width > 0, "point_width must be positive");
+  need(latent_queries > 0, "latent_queries must be positive");
+  need(latent_dim > 0, "latent_dim must be positive");
+  need(input_points > 0, "input_points must be positive");
+  need(quant_bits >= 1 && quant_bits <= 16, "quant_bits must be in 1..16");
+  need(max_seq_len > 3, "max_seq_len must be at least 4");
+}
+
+void ModelConfig::validate() const {
+  validate_sizes();
+  auto need = [](bool ok, const char* what) {
+    if (!ok) fail("model config: {}", what);
+  };
+  need(width <= 16384, "width must be in 1..16384");
+  need(depth <= 256, "depth must be in 1..256");
+  need(heads <= 256, "heads must be in 1..256");
+  need(head_dim <= 1024, "head_dim must be in 1..1024");
+  need(point_width <= 8192, "point_width must be in 1..8192");
+  need(latent_queries <= 65536, "latent_queries must be in 1..65536");
+  need(latent_dim <= 4096, "latent_dim must be in 1..4096");
+  need(input_points <= (1 << 22), "input_points must be in 1..4194304");
   need(quant_bits >= 5 && quant_bits <= 10, "quant_bits must be in 5..10");
-  need(max_seq_len > 3 && max_seq_len <= (1 << 22), "max_seq_len must be in 4..4194304");
+  need(max_seq_len <= (1 << 22), "max_seq_len must be in 4..4194304");
   need(width % 2 == 0, "width must be even (sinusoidal positions)");
+}
+
+std::vector<float> point_embed_basis() {
+  const int64_t per_axis = kPointEmbedFeatures / 6, cols = kPointEmbedFeatures / 2;  // 8, 24
+  std::vector<float> b(3 * cols, 0.f);
+  for (int64_t axis = 0; axis < 3; ++axis)
+    for (int64_t k = 0; k < per_axis; ++k)
+      b[axis * cols + axis * per_axis + k] = static_cast<float>(std::ldexp(1.0, int(k))) * static_cast<float>(M_PI);
+  return b;
 }
 
 ModelConfig model_preset(const std::string& name) {
@@ -76,8 +108,13 @@ ModelConfig config_from_json(const std::string& text, const std::string& where) 
   auto get = [&](const char* key, auto& field) {
     auto it = j.find(key);
     if (it == j.end()) return;
-    if (!it->is_number_integer()) fail("{}: model config: '{}' must be an integer", where, key);
-    field = it->get<std::remove_reference_t<decltype(field)>>();
+    using T = std::remove_reference_t<decltype(field)>;
+    if (!it->is_number_integer() || (it->is_number_unsigned() && it->get<uint64_t>() > uint64_t(INT64_MAX)))
+      fail("{}: model config: '{}' must be an integer", where, key);
+    const int64_t v = it->get<int64_t>();
+    if (v < int64_t(std::numeric_limits<T>::min()) || v > int64_t(std::numeric_limits<T>::max()))
+      fail("{}: model config: '{}' = {} is out of range", where, key, v);
+    field = static_cast<T>(v);
   };
   get("width", c.width);
   get("depth", c.depth);
@@ -90,28 +127,128 @@ ModelConfig config_from_json(const std::string& text, const std::string& where) 
   get("quant_bits", c.quant_bits);
   get("max_seq_len", c.max_seq_len);
   try {
-    c.validate();
+    c.validate_sizes();
   } catch (const Error& e) {
     fail("{}: {}", where, e.what());
   }
   return c;
 }
 
-int64_t parameter_count(const ModelConfig& c) {
+std::string describe(const ModelConfig& c) {
+  return fmt::format("D={} depth={} heads={}x{} C={} latents={}x{} q={}", c.width, c.depth, c.heads, c.head_dim,
+                     c.point_width, c.latent_queries, c.latent_dim, c.quant_bits);
+}
+
+std::vector<NamedShape> expected_state_dict(const ModelConfig& c) {
+  try {
+    c.validate_sizes();
+  } catch (const Error& e) {
+    fail("invalid model sizes ({}): {}", describe(c), e.what());
+  }
   const int64_t D = c.width, C = c.point_width, I = c.inner_width(), Q = c.num_classes();
-  auto lin = [](int64_t in, int64_t out, bool bias) { return in * out + (bias ? out : 0); };
-  int64_t enc = lin(kPointEmbedFeatures + 3, C, true) +
-                c.latent_queries * C + 4 * C + lin(C, C, false) + lin(C, 2 * C, false) +
-                lin(C, C, true) + 2 * C + lin(C, 8 * C, true) + lin(4 * C, C, true) + 2 * C +
-                lin(C, c.latent_dim, true);
-  int64_t attn = D + 3 * lin(D, I, false) + lin(I, D, false);
-  int64_t ff = D + lin(D, 8 * D, true) + lin(4 * D, D, true);
-  int64_t dec = c.depth * (attn + ff) + D;
-  int64_t head1 = lin(D, D, true) * 2 + lin(D, Q + 2, true);
-  int64_t head2 = lin(2 * D, D, true) + lin(D, D, true) + lin(D, Q, true);
-  int64_t head3 = lin(3 * D, D, true) + lin(D, D, true) + lin(D, Q, true);
-  int64_t rest = D + C + 2 * lin(2 * C, D, true) + 2 * Q * D + lin(c.latent_dim, D, true);
-  return enc + dec + head1 + head2 + head3 + rest;
+  std::vector<NamedShape> k;
+  auto add = [&](std::string name, std::vector<int64_t> shape, bool buffer = false) {
+    k.push_back({std::move(name), std::move(shape), buffer});
+  };
+  auto linear = [&](const std::string& name, int64_t in, int64_t out, bool bias = true) {
+    add(name + ".weight", {out, in});
+    if (bias) add(name + ".bias", {out});
+  };
+  // Top-level parameters come before child modules in state_dict() order.
+  add("sos_emb", {D});
+  add("sos_emb_2", {C});
+  linear("fc_edges", 2 * C, D);    // cat(PointEmbed(u), PointEmbed(v))
+  linear("fc_edges_2", 2 * C, D);  // cat(PointEmbed(a), sos_emb_2)
+  for (int64_t i = 0; i < c.depth; ++i) {
+    const std::string a = fmt::format("decoder.layers.{}", 2 * i), f = fmt::format("decoder.layers.{}", 2 * i + 1);
+    add(a + ".0.0.gamma", {D});
+    for (const char* p : {".1.to_q", ".1.to_k", ".1.to_v"}) linear(a + p, D, I, false);
+    linear(a + ".1.to_out", I, D, false);
+    add(f + ".0.0.gamma", {D});
+    linear(f + ".1.ff.0.proj", D, 8 * D);  // GEGLU: value and gate halves
+    linear(f + ".1.ff.2", 4 * D, D);
+  }
+  add("decoder.final_norm.gamma", {D});
+  linear("head_coord1.0", D, D);
+  linear("head_coord1.2", D, D);
+  linear("head_coord1.4", D, Q + 2);  // Q classes + STOP + EOS
+  add("coord1_emb.weight", {Q, D});
+  linear("head_coord2.0", 2 * D, D);
+  linear("head_coord2.2", D, D);
+  linear("head_coord2.4", D, Q);
+  add("coord2_emb.weight", {Q, D});
+  linear("head_coord3.0", 3 * D, D);
+  linear("head_coord3.2", D, D);
+  linear("head_coord3.4", D, Q);
+  add("pc_encoder.Q", {c.latent_queries, C});
+  add(kPointEmbedBasisKey, {3, kPointEmbedFeatures / 2}, true);
+  linear("pc_encoder.point_embed.mlp", kPointEmbedFeatures + 3, C);
+  const std::string b = "pc_encoder.cross_attend_blocks";
+  add(b + ".0.norm.weight", {C});
+  add(b + ".0.norm.bias", {C});
+  add(b + ".0.norm_context.weight", {C});
+  add(b + ".0.norm_context.bias", {C});
+  linear(b + ".0.fn.to_q", C, C, false);
+  linear(b + ".0.fn.to_kv", C, 2 * C, false);
+  linear(b + ".0.fn.to_out", C, C);
+  add(b + ".1.norm.weight", {C});
+  add(b + ".1.norm.bias", {C});
+  linear(b + ".1.fn.net.0", C, 8 * C);
+  linear(b + ".1.fn.net.2", 4 * C, C);
+  add("pc_encoder.to_latent.0.weight", {C});
+  add("pc_encoder.to_latent.0.bias", {C});
+  linear("pc_encoder.to_latent.1", C, c.latent_dim);
+  linear("pc_adapter", c.latent_dim, D);
+  return k;
+}
+
+int64_t parameter_count(const ModelConfig& c) {
+  int64_t n = 0;
+  for (const auto& e : expected_state_dict(c))
+    if (!e.buffer) n += shape_numel(e.shape);
+  return n;
+}
+
+ModelConfig infer_model_config(const std::vector<NamedShape>& shapes, int64_t heads_hint) {
+  std::unordered_map<std::string, const std::vector<int64_t>*> by;
+  int64_t max_layer = -1;
+  const std::string layers = "decoder.layers.";
+  for (const auto& a : shapes) {
+    by[a.name] = &a.shape;
+    if (a.name.rfind(layers, 0) == 0) {
+      const size_t end = a.name.find('.', layers.size());
+      const std::string idx = a.name.substr(layers.size(), end - layers.size());
+      if (!idx.empty() && idx.size() < 7 && idx.find_first_not_of("0123456789") == std::string::npos)
+        max_layer = std::max<int64_t>(max_layer, std::stoll(idx));
+    }
+  }
+  auto dim = [&](const char* key, size_t ndim, size_t axis) {
+    auto it = by.find(key);
+    if (it == by.end()) fail("cannot infer the model config: no '{}' in the state dict", key);
+    if (it->second->size() != ndim || (*it->second)[axis] <= 0)
+      fail("cannot infer the model config: '{}' has shape {}", key, shape_string(*it->second));
+    return (*it->second)[axis];
+  };
+  ModelConfig c;
+  c.width = dim("sos_emb", 1, 0);
+  c.point_width = dim("pc_encoder.Q", 2, 1);
+  c.latent_queries = dim("pc_encoder.Q", 2, 0);
+  c.latent_dim = dim("pc_encoder.to_latent.1.weight", 2, 0);
+  if (max_layer < 0) fail("cannot infer the model config: no decoder.layers.* keys");
+  if (max_layer % 2 == 0)
+    fail("cannot infer the model config: decoder.layers has {} entries (must be attention/ff pairs)", max_layer + 1);
+  c.depth = (max_layer + 1) / 2;
+  const int64_t inner = dim("decoder.layers.0.1.to_q.weight", 2, 0);
+  c.heads = (heads_hint > 0 && inner % heads_hint == 0) ? heads_hint : inner % 64 == 0 ? inner / 64 : 1;
+  c.head_dim = inner / c.heads;
+  const int64_t classes = dim("head_coord1.4.weight", 2, 0) - 2;
+  int bits = 1;
+  while (bits < 16 && (int64_t{1} << bits) < classes) ++bits;
+  if ((int64_t{1} << bits) != classes)
+    fail("cannot infer the model config: head_coord1.4.weight has {} rows, not 2^q + 2 (q in 1..16)", classes + 2);
+  c.quant_bits = bits;
+  c.input_points = bits >= 9 ? 4096 : 8192;
+  return c;
 }
 
 }  // namespace treemesh

@@ -12,96 +12,26 @@
 
 namespace treemesh {
 
-namespace {
-
-const std::vector<int64_t>* find_shape(const std::map<std::string, std::vector<int64_t>>& m, const std::string& k) {
-  auto it = m.find(k);
-  return it == m.end() ? nullptr : &it->second;
-}
-
-}  // namespace
-
-ModelConfig infer_config(const KeyShapes& shapes, const std::string& where) {
-  std::map<std::string, std::vector<int64_t>> m(shapes.begin(), shapes.end());
-  auto need = [&](const std::string& key, size_t dims) -> const std::vector<int64_t>& {
-    auto* s = find_shape(m, key);
-    if (!s) fail("{}: cannot infer model config: missing {}", where, key);
-    if (s->size() != dims) fail("{}: cannot infer model config: {} has {} dims, expected {}", where, key, s->size(), dims);
-    return *s;
-  };
-  ModelConfig c;
-  c.width = need("sos_emb", 1)[0];
-  c.point_width = need("sos_emb_2", 1)[0];
-  c.latent_queries = need("pc_encoder.Q", 2)[0];
-  c.latent_dim = need("pc_adapter.weight", 2)[1];
-  const int64_t Q = need("coord1_emb.weight", 2)[0];
-  int bits = 0;
-  while ((int64_t{1} << bits) < Q) ++bits;
-  if ((int64_t{1} << bits) != Q) fail("{}: cannot infer model config: coord1_emb has {} rows, not a power of 2", where, Q);
-  c.quant_bits = bits;
-  c.input_points = bits >= 9 ? 4096 : 8192;
-  int64_t depth = 0;
-  while (find_shape(m, "decoder.layers." + std::to_string(2 * depth) + ".1.to_q.weight")) ++depth;
-  if (depth == 0) fail("{}: cannot infer model config: missing decoder.layers.0.1.to_q.weight", where);
-  c.depth = depth;
-  const int64_t inner = need("decoder.layers.0.1.to_q.weight", 2)[0];
-  c.head_dim = 64;
-  if (inner % 64 != 0) fail("{}: cannot infer model config: attention width {} is not a multiple of 64", where, inner);
-  c.heads = inner / 64;
-  try {
-    c.validate();
-  } catch (const Error& e) {
-    fail("{}: inferred {}", where, e.what());
-  }
-  return c;
-}
-
-KeyShapes layout_of(TreeMeshGPTImpl& m) {
-  KeyShapes out;
-  for (auto& [k, t] : model_state(m)) out.emplace_back(k, t.sizes().vec());
+std::vector<NamedShape> layout_of(TreeMeshGPTImpl& m) {
+  std::vector<NamedShape> out;
+  for (auto& [k, t] : model_state(m)) out.push_back({k, t.sizes().vec(), k == kPointEmbedBasisKey});
   return out;
 }
 
-void check_layout(const KeyShapes& file, const KeyShapes& model, const std::string& where) {
-  std::map<std::string, std::vector<int64_t>> f(file.begin(), file.end()), mm(model.begin(), model.end());
-  std::vector<std::string> missing, unexpected, wrong;
-  for (auto& [k, s] : model) {
-    auto* fs = find_shape(f, k);
-    if (!fs) missing.push_back(k);
-    else if (*fs != s) wrong.push_back(fmt::format("{} {} (model {})", k, shape_string(*fs), shape_string(s)));
-  }
-  for (auto& [k, s] : file)
-    if (!mm.count(k)) unexpected.push_back(k);
-  if (missing.empty() && unexpected.empty() && wrong.empty()) return;
-  auto list = [](const std::vector<std::string>& v) {
-    std::string s;
-    for (size_t i = 0; i < v.size() && i < 4; ++i) s += (i ? ", " : "") + v[i];
-    if (v.size() > 4) s += fmt::format(", ... ({} in all)", v.size());
-    return s;
-  };
-  std::string msg = fmt::format("{}: state dict does not match the model", where);
-  if (!missing.empty()) msg += fmt::format("; {} missing: {}", missing.size(), list(missing));
-  if (!unexpected.empty()) msg += fmt::format("; {} unexpected: {}", unexpected.size(), list(unexpected));
-  if (!wrong.empty()) msg += fmt::format("; {} wrong shape: {}", wrong.size(), list(wrong));
-  throw Error(msg);
-}
-
 namespace {
+
+torch::Dtype torch_dtype(DType t) {
+  if (t == DType::Float32) return torch::kFloat;
+  if (t == DType::BFloat16) return torch::kBFloat16;
+  if (t == DType::Float16) return torch::kHalf;
+  fail("weights: cannot store dtype {}", dtype_name(t));
+}
 
 DType file_dtype(torch::Dtype t) {
   if (t == torch::kFloat) return DType::Float32;
   if (t == torch::kBFloat16) return DType::BFloat16;
   if (t == torch::kHalf) return DType::Float16;
   fail("weights: cannot store dtype {}", c10::toString(t));
-}
-
-// The config of a weights source: a .tmw written by treemesh carries "model_config"
-// (exact, heads included); otherwise it is inferred from the shapes.
-ModelConfig source_config(const WeightsSource& src) {
-  if (src.config().contains("model_config")) return config_from_json(src.config().at("model_config").dump(), src.path());
-  KeyShapes shapes;
-  for (auto& t : src.tensors()) shapes.emplace_back(t.name, t.shape);
-  return infer_config(shapes, src.path());
 }
 
 }  // namespace
@@ -113,19 +43,24 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
   LoadedModel out;
   out.format = src.format() == WeightsFormat::Tmw ? "tmw" : "torch";
   out.file_config = src.config();
-  out.config = source_config(src);
+  out.config = src.model_config();
+  try {
+    out.config.validate();
+  } catch (const Error& e) {
+    fail("{}: {}", path, e.what());
+  }
   if (opt.expect && !(*opt.expect == out.config))
     fail("{}: model config {} does not match the expected {}", path, config_to_json(out.config),
          config_to_json(*opt.expect));
-  KeyShapes shapes;
-  for (auto& t : src.tensors()) shapes.emplace_back(t.name, t.shape);
+  require_state_dict(src.named_shapes(), out.config, path);
+  src.check_point_embed_basis();
   torch::NoGradGuard no_grad;
   out.model = TreeMeshGPT(out.config);
-  check_layout(shapes, layout_of(*out.model), path);
   out.model->to_dtype(opt.dtype);
   std::map<std::string, torch::Tensor> dst;
   for (auto& [k, t] : model_state(*out.model)) dst[k] = t;
   for (auto& rec : src.tensors()) {
+    if (rec.name == kPointEmbedBasisKey) continue;  // the model already holds the exact values
     torch::Tensor& p = dst.at(rec.name);
     if (!dtype_is_floating(rec.dtype)) fail("{}: tensor {} has non-floating dtype {}", path, rec.name, dtype_name(rec.dtype));
     // one tensor at a time, converted while copying straight into the parameter
@@ -136,34 +71,27 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
   return out;
 }
 
-void save_model(TreeMeshGPTImpl& model, const std::string& path, const nlohmann::json& extra) {
+void save_model(TreeMeshGPTImpl& model, const std::string& path, const nlohmann::json& extra,
+                std::optional<DType> dtype) {
   torch::NoGradGuard no_grad;
-  const ModelConfig& c = model.config();
   nlohmann::json config = extra.is_object() ? extra : nlohmann::json::object();
   config["format"] = "treemesh-weights";
   config["treemesh_version"] = kVersion;
-  config["model_config"] = nlohmann::json::parse(config_to_json(c));
-  StateDictConfig sd;
-  sd.dim = c.width;
-  sd.depth = c.depth;
-  sd.heads = c.heads;
-  sd.point_dim = c.point_width;
-  sd.num_latents = c.latent_queries;
-  sd.latent_dim = c.latent_dim;
-  sd.quant_bits = c.quant_bits;
-  config["state_dict_config"] = sd;
+  config["model_config"] = nlohmann::json::parse(config_to_json(model.config()));
+  if (dtype) config["dtype"] = dtype_name(*dtype);
   auto state = model_state(model);
   std::vector<WeightsTensor> table;
   for (auto& [k, t] : state) {
     WeightsTensor w;
     w.name = k;
-    w.dtype = file_dtype(t.scalar_type());
+    const DType have = file_dtype(t.scalar_type());
+    w.dtype = stored_dtype(k, have, dtype.value_or(have));
     w.shape = t.sizes().vec();
     table.push_back(w);
   }
   WeightsWriter out(path, config, table);
-  for (auto& [k, t] : state) {
-    auto host = t.detach().to(torch::kCPU).contiguous();
+  for (size_t i = 0; i < state.size(); ++i) {
+    auto host = state[i].second.detach().to(torch::kCPU).to(torch_dtype(table[i].dtype)).contiguous();
     out.write_next(host.data_ptr(), size_t(host.numel()) * host.element_size());
   }
   out.finish();

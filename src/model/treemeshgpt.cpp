@@ -28,12 +28,8 @@ torch::Tensor GammaNormImpl::forward(const torch::Tensor& x) {
 }
 
 PointEmbedImpl::PointEmbedImpl(int64_t out_dim) {
-  const int64_t per_axis = kPointEmbedFeatures / 6;  // 8 frequencies per axis
-  auto b = torch::zeros({3, kPointEmbedFeatures / 2});
-  for (int64_t axis = 0; axis < 3; ++axis)
-    for (int64_t k = 0; k < per_axis; ++k)
-      b[axis][axis * per_axis + k] = static_cast<float>(std::pow(2.0, double(k))) * float(M_PI);
-  basis = register_buffer("basis", b);
+  std::vector<float> values = point_embed_basis();  // fixed, fp32 whatever the model's dtype
+  basis = register_buffer("basis", torch::from_blob(values.data(), {3, kPointEmbedFeatures / 2}).clone());
   mlp = register_module("mlp", torch::nn::Linear(kPointEmbedFeatures + 3, out_dim));
 }
 
@@ -411,9 +407,11 @@ torch::Tensor TreeMeshGPTImpl::logits_x(const torch::Tensor& h, const torch::Ten
 }
 
 void TreeMeshGPTImpl::to_dtype(torch::Dtype dtype) {
-  to(dtype);
   auto& basis = pc_encoder->point_embed->basis;
-  basis.set_data(basis.to(torch::kFloat));
+  const torch::Device device = basis.device();
+  to(dtype);  // casts every buffer too: a round trip through bf16 would move pi * 2^7 by 0.12
+  std::vector<float> exact = point_embed_basis();
+  basis.set_data(torch::from_blob(exact.data(), {3, kPointEmbedFeatures / 2}).clone().to(device));
 }
 
 std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& m) {

@@ -121,29 +121,45 @@ TEST(ModelStructure, PaperShapesAndParameterCount) {
 
 TEST(ModelStructure, PointEmbedBasisIsBlockDiagonalPowersOfTwoPi) {
   TreeMeshGPT m(model_preset("tiny"));
-  auto b = m->pc_encoder->point_embed->basis;
-  for (int a = 0; a < 3; ++a)
-    for (int j = 0; j < 24; ++j) {
-      float want = (j / 8 == a) ? float(M_PI) * float(1 << (j % 8)) : 0.f;
-      EXPECT_FLOAT_EQ(b[a][j].item<float>(), want);
-    }
+  auto check = [&](const char* when) {
+    auto b = m->pc_encoder->point_embed->basis;
+    ASSERT_EQ(b.scalar_type(), torch::kFloat) << when;
+    for (int a = 0; a < 3; ++a)
+      for (int j = 0; j < 24; ++j) {
+        float want = (j / 8 == a) ? float(M_PI) * float(1 << (j % 8)) : 0.f;
+        EXPECT_EQ(b[a][j].item<float>(), want) << when << " [" << a << ", " << j << "]";
+      }
+  };
+  check("built");
+  m->to_dtype(torch::kBFloat16);  // weights to bf16: the basis must not pass through bf16
+  check("after to_dtype(bf16)");
+  m->to_dtype(torch::kFloat);
+  check("after to_dtype(fp32)");
 }
 
-TEST(ModelConfigJson, RoundTripAndErrors) {
-  for (auto& name : model_preset_names()) {
-    auto c = model_preset(name);
-    EXPECT_EQ(config_from_json(config_to_json(c), "t"), c) << name;
-  }
-  EXPECT_THROW(model_preset("huge"), Error);
-  EXPECT_THROW(config_from_json("[1,2]", "x.json"), Error);
-  EXPECT_THROW(config_from_json("{\"width\": \"big\"}", "x.json"), Error);
-  EXPECT_THROW(config_from_json("{\"quant_bits\": 3}", "x.json"), Error);
-  try {
-    config_from_json("{\"depth\": 0}", "x.json");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("x.json"), std::string::npos);
-    EXPECT_NE(std::string(e.what()).find("depth"), std::string::npos);
+// The one layout function (core) and the LibTorch modules agree, key by key and in order,
+// and so do the parameter counts - on presets and on configs whose attention width differs
+// from the decoder width (where a second, hand-kept layout once disagreed).
+TEST(ModelStructure, ModulesBuildExactlyExpectedStateDict) {
+  std::vector<ModelConfig> configs = {model_preset("tiny"), model_preset("small")};
+  ModelConfig wide = model_preset("paper-7bit");  // I = 16 x 8 = 128 > D = 64
+  wide.width = 64; wide.head_dim = 8; wide.point_width = 32; wide.latent_queries = 16; wide.latent_dim = 8;
+  configs.push_back(wide);
+  ModelConfig narrow = model_preset("tiny");  // I = 3 x 16 = 48 < D = 96, 5 bits
+  narrow.width = 96; narrow.heads = 3; narrow.head_dim = 16; narrow.depth = 3; narrow.quant_bits = 5;
+  configs.push_back(narrow);
+  for (const ModelConfig& c : configs) {
+    TreeMeshGPT m(c);
+    // model_state lists parameters before buffers; state_dict() order is checked against
+    // the Python fixture in the core tests, so compare by name here.
+    Shapes want, got;
+    for (const auto& e : expected_state_dict(c)) want[e.name] = e.shape;
+    for (const auto& [k, t] : model_state(*m)) got[k] = t.sizes().vec();
+    EXPECT_EQ(got.size(), model_state(*m).size()) << describe(c) << ": duplicate keys";
+    EXPECT_EQ(got, want) << describe(c);
+    int64_t params = 0;
+    for (const auto& p : m->parameters()) params += p.numel();
+    EXPECT_EQ(params, parameter_count(c)) << describe(c);
   }
 }
 

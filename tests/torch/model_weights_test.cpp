@@ -6,6 +6,9 @@
 
 #include "model_test_util.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/ckpt/state_dict_layout.hpp"
+#include "treemesh/ckpt/weights_file.hpp"
+#include "treemesh/ckpt/weights_source.hpp"
 #include "treemesh/model/model_weights.hpp"
 
 namespace treemesh {
@@ -42,33 +45,30 @@ TEST(ModelWeights, MismatchedConfigIsRefused) {
 }
 
 TEST(ModelWeights, LayoutCheckNamesMissingUnexpectedAndWrongShapeKeys) {
-  TreeMeshGPT m(model_preset("tiny"));
-  auto model = layout_of(*m);
-  auto file = model;
+  const ModelConfig c = model_preset("tiny");
+  TreeMeshGPT m(c);
+  auto file = layout_of(*m);
   file.erase(file.begin());                                       // sos_emb missing
   file.push_back({"module.extra", {3}});                           // unexpected
-  for (auto& [k, s] : file)
-    if (k == "pc_adapter.weight") s = {7, 7};                      // wrong shape
-  auto msg = error_of([&] { check_layout(file, model, "f.pt"); });
-  EXPECT_NE(msg.find("1 missing: sos_emb"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("1 unexpected: module.extra"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("pc_adapter.weight [7, 7]"), std::string::npos) << msg;
-  EXPECT_NO_THROW(check_layout(model, model, "f.pt"));
+  for (auto& e : file)
+    if (e.name == "pc_adapter.weight") e.shape = {7, 7};           // wrong shape
+  auto msg = error_of([&] { require_state_dict(file, c, "f.pt"); });
+  EXPECT_NE(msg.find("1 missing (sos_emb)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("1 unexpected (module.extra)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("pc_adapter.weight: expected [128, 32] got [7, 7]"), std::string::npos) << msg;
+  EXPECT_NO_THROW(require_state_dict(layout_of(*m), c, "f.pt"));
 }
 
-TEST(ModelWeights, InferConfigFromShapes) {
+TEST(ModelWeights, InferConfigFromABuiltModel) {
   for (auto name : {"tiny", "small", "paper-9bit"}) {
     ModelConfig c = model_preset(name);
     c.width = 64; c.point_width = 32; c.latent_queries = 16;  // small to build; shapes scale
     TreeMeshGPT m(c);
-    auto got = infer_config(layout_of(*m), "x");
-    EXPECT_EQ(got.width, c.width);
-    EXPECT_EQ(got.depth, c.depth);
-    EXPECT_EQ(got.heads, c.heads);
-    EXPECT_EQ(got.quant_bits, c.quant_bits);
-    EXPECT_EQ(got.latent_dim, c.latent_dim);
+    ModelConfig got = infer_model_config(layout_of(*m), c.heads);
+    got.input_points = c.input_points;
+    EXPECT_EQ(got, c) << name;
   }
-  EXPECT_NE(error_of([] { infer_config({}, "x.pt"); }).find("missing sos_emb"), std::string::npos);
+  EXPECT_NE(error_of([] { infer_model_config({}); }).find("no 'sos_emb'"), std::string::npos);
 }
 
 }  // namespace
@@ -112,17 +112,96 @@ TEST(ModelWeights, TmwRoundTripKeepsWeightsAndExactConfig) {
   std::remove(path16.c_str());
 }
 
+// The point latents and the z logits over the prefix for a fixed cloud: every weight of the
+// encoder (the PointEmbed basis included) and the heads takes part.
+torch::Tensor outputs(TreeMeshGPTImpl& m) {
+  torch::NoGradGuard g;
+  torch::manual_seed(3);
+  auto points = torch::rand({1, 64, 3}) - 0.5;
+  auto latents = m.encode_points(points);
+  return torch::cat({latents.flatten(), m.logits_z(m.prefix_from_latents(latents)).flatten()});
+}
+
 TEST(ModelWeights, ReferenceCheckpointConvertsToTmwWithSameOutputs) {
   auto ref = load_model(test::model_fixture("tiny_reference.pt"));
   std::string path = ::testing::TempDir() + "/tiny_converted.tmw";
   save_model(*ref.model, path);
   auto tmw = load_model(path);
   EXPECT_EQ(tmw.config, ref.config);
-  for (auto& [k, t] : model_state(*tmw.model)) {
-    auto want = ref.model->named_parameters(true).find(k);
-    if (want) EXPECT_TRUE(torch::equal(*want, t)) << k;
-  }
+  const auto a = outputs(*ref.model), b = outputs(*tmw.model);
+  EXPECT_GT(a.numel(), 1000);
+  EXPECT_TRUE(torch::equal(a, b));
+  // A weight changed on the way would show: the same outputs are not a constant.
+  tmw.model->pc_adapter->bias.data().add_(1e-3);
+  EXPECT_FALSE(torch::equal(a, outputs(*tmw.model)));
   std::remove(path.c_str());
+}
+
+// The PointEmbed basis is a fixed function of nothing: every writer stores it in fp32 and
+// every loader keeps the exact values, also from a file that stored it narrowed (the bundled
+// model of treemesh 0.1 stored 402.0 for pi * 2^7 = 402.124).
+TEST(ModelWeights, PointEmbedBasisIsExactThroughEveryWriterAndLoader) {
+  const auto exact = torch::from_blob(point_embed_basis().data(), {3, 24}).clone();
+  auto basis_of = [](const LoadedModel& l) { return l.model->pc_encoder->point_embed->basis; };
+  // export as bf16: weights narrowed, basis fp32 and exact
+  torch::manual_seed(4);
+  TreeMeshGPT m(model_preset("tiny"));
+  const std::string bf16 = ::testing::TempDir() + "/basis_bf16.tmw";
+  save_model(*m, bf16, {}, DType::BFloat16);
+  {
+    auto src = WeightsSource::open(bf16);
+    EXPECT_EQ(src.find(kPointEmbedBasisKey)->dtype, DType::Float32);
+    EXPECT_EQ(src.find("sos_emb")->dtype, DType::BFloat16);
+  }
+  EXPECT_TRUE(torch::equal(basis_of(load_model(bf16)), exact));
+  // a file whose basis was narrowed to bf16 (as treemesh 0.1 wrote): loads with the exact one
+  const std::string old = ::testing::TempDir() + "/basis_narrowed.tmw";
+  auto write_with_basis = [&](const std::string& path, const std::vector<float>& basis, DType as) {
+    auto state = model_state(*m);
+    std::vector<WeightsTensor> table;
+    for (auto& [k, t] : state) table.push_back({k, k == kPointEmbedBasisKey ? as : DType::Float32, t.sizes().vec()});
+    nlohmann::json cfg = {{"model_config", nlohmann::json::parse(config_to_json(m->config()))}};
+    WeightsWriter w(path, cfg, table);
+    for (auto& [k, t] : state) {
+      if (k != kPointEmbedBasisKey) {
+        w.write_next(t.contiguous().data_ptr(), size_t(t.numel()) * 4);
+        continue;
+      }
+      std::vector<uint16_t> half(basis.size());
+      for (size_t i = 0; i < basis.size(); ++i) half[i] = float_to_bfloat16(basis[i]);
+      if (as == DType::BFloat16) w.write_next(half.data(), half.size() * 2);
+      else w.write_next(basis.data(), basis.size() * 4);
+    }
+    w.finish();
+  };
+  write_with_basis(old, point_embed_basis(), DType::BFloat16);
+  {
+    auto src = WeightsSource::open(old);
+    std::vector<float> stored(72);
+    src.read_as(*src.find(kPointEmbedBasisKey), DType::Float32, stored.data(), stored.size() * 4);
+    EXPECT_EQ(stored[7], 402.0f);  // what the narrowed file holds
+  }
+  auto loaded = load_model(old);
+  EXPECT_TRUE(torch::equal(basis_of(loaded), exact));
+  EXPECT_TRUE(torch::equal(outputs(*loaded.model), outputs(*m)));
+  // a basis that is not the fixed one is refused, naming the entry
+  std::vector<float> wrong = point_embed_basis();
+  wrong[3] = 5.0f;
+  const std::string bad = ::testing::TempDir() + "/basis_wrong.tmw";
+  write_with_basis(bad, wrong, DType::Float32);
+  const std::string msg = error_of([&] { load_model(bad); });
+  EXPECT_NE(msg.find("pc_encoder.point_embed.basis [0, 3] is 5"), std::string::npos) << msg;
+  for (const auto& p : {bf16, old, bad}) std::remove(p.c_str());
+}
+
+// The bundled model loads with the exact basis.
+TEST(ModelWeights, BundledModelHasTheExactBasis) {
+  const std::string bundled = std::string(TREEMESH_TEST_DATA) + "/../../models/default/model.tmw";
+  const auto exact = torch::from_blob(point_embed_basis().data(), {3, 24}).clone();
+  auto l = load_model(bundled);
+  EXPECT_TRUE(torch::equal(l.model->pc_encoder->point_embed->basis, exact));
+  auto src = WeightsSource::open(bundled);
+  EXPECT_EQ(src.find(kPointEmbedBasisKey)->dtype, DType::Float32);
 }
 
 }  // namespace

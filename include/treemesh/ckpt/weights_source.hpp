@@ -43,9 +43,13 @@ class WeightsSource {
 
   // .tmw: the stored JSON config; .pt: {} (a .pt carries no config).
   const nlohmann::json& config() const;
-  // The sizes: .tmw: config["state_dict_config"] when present, else inferred from shapes;
-  // .pt: inferred from shapes. Throws Error if they cannot be inferred. [O(keys)]
-  StateDictConfig state_dict_config() const;
+  // The model config: a .tmw's config["model_config"] when present (exact, heads included);
+  // otherwise inferred from the shapes (infer_model_config), with a legacy .tmw's
+  // config["state_dict_config"]["heads"] as the heads hint. Throws Error "PATH: ...". [O(keys)]
+  ModelConfig model_config() const;
+  // Reads the stored PointEmbed basis (if any) and checks it against the fixed one
+  // (check_point_embed_basis); a file without it is left to the layout check. [O(1)]
+  void check_point_embed_basis() const;
 
   // Copies tensor t in its stored dtype into dst (bytes == t.bytes()). [O(bytes)]
   void read(const SourceTensor& t, void* dst, size_t bytes) const;

@@ -8,12 +8,14 @@
 // the normalized mesh at 16-bit precision: fine_to_float(s.fine) gives the float mesh to
 // re-augment (spec section 6) before quantize_and_clean.
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "treemesh/data/shard_format.hpp"
+#include "treemesh/data/training_sample.hpp"
 
 namespace treemesh {
 
@@ -58,5 +60,9 @@ class Dataset {
 };
 
 inline constexpr int kDatasetFormatVersion = 1;
+
+// A built dataset's float meshes (its 16-bit normalized copies) as a training MeshSource;
+// length_hint from the manifest's sequence length. The Dataset must outlive the source. [O(1)]
+std::unique_ptr<MeshSource> make_dataset_source(const Dataset& d);
 
 }  // namespace treemesh

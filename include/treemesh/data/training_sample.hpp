@@ -59,10 +59,3 @@ PreparedSample prepare_sample(const Mesh& mesh, const SampleOptions& opt, uint64
 uint64_t mix_seed(std::initializer_list<uint64_t> parts);
 
 }  // namespace treemesh
-
-namespace treemesh {
-class Dataset;
-// A built dataset's float meshes (its 16-bit normalized copies); length_hint from the
-// manifest's sequence length. The Dataset must outlive the source. [O(1)]
-std::unique_ptr<MeshSource> make_dataset_source(const Dataset& d);
-}  // namespace treemesh

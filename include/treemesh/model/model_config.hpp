@@ -1,6 +1,9 @@
 #pragma once
-// ModelConfig: every size of the TreeMeshGPT network (spec section 4), named presets, and
-// JSON (de)serialization. No LibTorch here, so tools that only inspect configs stay light.
+// ModelConfig: every size of the TreeMeshGPT network (spec section 4), and the one function
+// that lists every state-dict tensor it implies (llm.c's GPT2Config + fill_in_parameter_sizes).
+// Everything else - the parameter count, config inference from a checkpoint's shapes, the
+// layout check of a weights file, the LibTorch modules' own shapes (tested) - derives from
+// expected_state_dict(). No LibTorch here, so tools that only inspect configs stay light.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -15,20 +18,31 @@ struct ModelConfig {
   int64_t point_width = 512;       // C: point-encoder width (also PointEmbed output, sos_emb_2)
   int64_t latent_queries = 2048;   // M: learned queries = length of the decoder prefix
   int64_t latent_dim = 64;         // width of the point latents before pc_adapter
-  int64_t input_points = 8192;     // points fed to the encoder at inference
+  int64_t input_points = 8192;     // points fed to the encoder at inference (not in the shapes)
   int quant_bits = 7;              // q; Q = 2^q classes per coordinate
-  int64_t max_seq_len = 30000;     // generation limit on decoder positions (reference 30000)
+  int64_t max_seq_len = 30000;     // generation limit on decoder positions (not in the shapes)
 
   int64_t num_classes() const { return int64_t{1} << quant_bits; }  // Q
   int64_t stop_class() const { return num_classes(); }              // Q
   int64_t eos_class() const { return num_classes() + 1; }           // Q + 1
-  int64_t inner_width() const { return heads * head_dim; }
-  // Throws Error naming the first field out of range.
+  int64_t inner_width() const { return heads * head_dim; }          // I: attention width
+  // Sizes any state dict can have: every size positive, quant_bits in 1..16. Throws Error
+  // naming the first field out of range. [O(1)]
+  void validate_sizes() const;
+  // A model treemesh can build and run: validate_sizes() plus the ranges of the tokenizer
+  // (quant_bits 5..10) and sane upper bounds. Throws Error naming the field. [O(1)]
   void validate() const;
   bool operator==(const ModelConfig&) const = default;
 };
 
 constexpr int64_t kPointEmbedFeatures = 48;  // sin + cos of 3 x 8 frequencies (fixed)
+inline constexpr const char* kPointEmbedBasisKey = "pc_encoder.point_embed.basis";
+
+// The PointEmbed basis (3 x 24, row-major): block diagonal, row a holds pi * 2^k (k = 0..7)
+// in columns 8a..8a+7, computed in fp32 exactly as the reference (float(pi) * 2^k). It is a
+// fixed function, not a learned weight: loaders keep these values whatever a file stores.
+// [O(1)]
+std::vector<float> point_embed_basis();
 
 // Presets: "paper-7bit", "paper-9bit" (the published shapes), "tiny" (tests and
 // memorization: D 128, depth 4, 256 latents), "small" (trains on a 2-core CPU: D 256,
@@ -37,11 +51,32 @@ ModelConfig model_preset(const std::string& name);
 std::vector<std::string> model_preset_names();
 
 // {"width":1024,...}; from_json accepts missing fields (defaults = paper-7bit) and throws
-// Error "WHERE: model config: ..." for wrong types or values. [O(1)]
+// Error "WHERE: model config: ..." for wrong types or values (validate_sizes()). [O(1)]
 std::string config_to_json(const ModelConfig& c);
 ModelConfig config_from_json(const std::string& json, const std::string& where);
+// "D=1024 depth=24 heads=16x64 C=512 latents=2048x64 q=7" [O(1)]
+std::string describe(const ModelConfig& c);
 
-// Parameter count of the whole model (encoder included). [O(1)]
+struct NamedShape {
+  std::string name;
+  std::vector<int64_t> shape;
+  bool buffer = false;  // a registered buffer (the PointEmbed basis), not a parameter
+};
+
+// All state-dict entries with their shapes, in PyTorch's state_dict() order (291 for the
+// published depth 24). Throws Error if !validate_sizes(). [O(depth)]
+std::vector<NamedShape> expected_state_dict(const ModelConfig& c);
+// Elements of all non-buffer entries of expected_state_dict(c) (the basis is not counted).
+// [O(depth)]
 int64_t parameter_count(const ModelConfig& c);
+
+// The config of a reference-layout state dict from its shapes: everything but heads,
+// input_points and max_seq_len is visible. The attention width I (to_q rows) is split into
+// heads of `heads_hint` when given and it divides I, else into heads of 64 (the reference's
+// head width) when 64 divides I, else into one head. input_points: 8192 below 9 bits, 4096
+// from 9 bits (the reference demo's settings). The result satisfies validate_sizes() but is
+// not checked against the other shapes: do that with require_state_dict. Throws Error
+// "cannot infer the model config: ..." naming the key it needs. [O(keys)]
+ModelConfig infer_model_config(const std::vector<NamedShape>& shapes, int64_t heads_hint = 0);
 
 }  // namespace treemesh

@@ -1,8 +1,10 @@
 #pragma once
 // Loading model weights: a reference checkpoint (.pt, torch.save zip, via TorchCheckpoint:
-// no Python) or treemesh's own weights file; every key and shape is checked and the
-// config is inferred from the shapes. Weights are copied tensor by tensor straight into the
-// model's parameters, so a 1.6 GB file is never held twice.
+// no Python) or treemesh's own weights file; every key and shape is checked against
+// expected_state_dict() of the file's config (stored, or inferred from the shapes). Weights
+// are copied tensor by tensor straight into the model's parameters, so a 1.6 GB file is
+// never held twice.
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -10,23 +12,15 @@
 #include <nlohmann/json.hpp>
 #include <torch/types.h>
 
+#include "treemesh/ckpt/dtype.hpp"
 #include "treemesh/model/model_config.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh {
 
-using KeyShapes = std::vector<std::pair<std::string, std::vector<int64_t>>>;
-
-// Infers the config from state-dict shapes. heads: inner width / 64 (the reference's
-// head width; shapes alone cannot tell heads from head width). Throws Error
-// "WHERE: cannot infer model config: missing KEY" or naming the inconsistent key. [O(keys)]
-ModelConfig infer_config(const KeyShapes& shapes, const std::string& where);
-
-// Compares a file's keys and shapes with the model's; throws one Error listing the missing,
-// unexpected and wrong-shape keys (the first few of each, and the counts). [O(keys)]
-void check_layout(const KeyShapes& file, const KeyShapes& model, const std::string& where);
-
-KeyShapes layout_of(TreeMeshGPTImpl& m);
+// The state-dict entries of a built model (model_state order) as names and shapes; equal to
+// expected_state_dict(model.config()) (tested for every preset and odd configs). [O(keys)]
+std::vector<NamedShape> layout_of(TreeMeshGPTImpl& m);
 
 struct LoadOptions {
   torch::Dtype dtype = torch::kFloat;     // kFloat or kBFloat16 (inference)
@@ -42,16 +36,20 @@ struct LoadedModel {
 };
 
 // Opens PATH (.pt / .pth / .ckpt as a torch.save archive with a 'model' state dict, or a
-// treemesh weights file), builds the model from the inferred config and loads every tensor.
-// Throws Error "PATH: ..." for garbage, missing/unexpected/wrong-shape keys, or a config
-// other than *expect. [O(file size)]
+// treemesh weights file), builds the model from WeightsSource::model_config() and loads every
+// tensor but the PointEmbed basis, which keeps its exact fixed values (a file's copy is only
+// checked: an older treemesh stored it in bf16). Throws Error "PATH: ..." for garbage,
+// missing/unexpected/wrong-shape keys, a config out of range, or a config other than *expect.
+// [O(file size)]
 LoadedModel load_model(const std::string& path, const LoadOptions& opt = {});
 
-// Writes the model as a treemesh weights file (.tmw, atomic: temp file + rename): weights in
-// their dtype, config JSON {"format", "treemesh_version", "model_config", "state_dict_config"}
-// plus the entries of `extra` (e.g. a training step). Readable by `treemesh inspect-model`
-// and load_model. [O(weights)]
-void save_model(TreeMeshGPTImpl& model, const std::string& path, const nlohmann::json& extra = {});
+// The one .tmw writer for models (atomic: temp file + rename). Each tensor is stored as
+// stored_dtype(name, its dtype, `dtype`): floating weights narrowed to `dtype` when given,
+// else kept, the PointEmbed basis always float32. Config JSON {"format", "treemesh_version",
+// "model_config", "dtype"} plus the entries of `extra` (e.g. a training step). Readable by
+// `treemesh inspect-model` and load_model. [O(weights)]
+void save_model(TreeMeshGPTImpl& model, const std::string& path, const nlohmann::json& extra = {},
+                std::optional<DType> dtype = std::nullopt);
 
 // Resolves --model: a path, or "random:PRESET[:SEED]" (random weights, for benchmarks and
 // tests). [O(file size)]

@@ -7,9 +7,9 @@
 
 namespace treemesh {
 
-// Writes `model`'s state (model_state order) to `path` atomically; `extra` (a JSON object)
-// is merged into the file's config, which also holds "model_config" (config_to_json).
-// dtype: "fp32" or "bf16" (floating tensors only). Throws Error. [O(parameters)]
+// save_model(model, path, extra, dtype): `extra` (a JSON object) is merged into the file's
+// config; dtype "fp32" or "bf16" (the PointEmbed basis stays fp32). Throws Error.
+// [O(parameters)]
 void export_weights(TreeMeshGPTImpl& model, const std::string& path, const std::string& dtype,
                     const std::string& extra_json = "{}");
 
