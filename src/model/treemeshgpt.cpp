@@ -33,11 +33,17 @@ PointEmbedImpl::PointEmbedImpl(int64_t out_dim) {
   mlp = register_module("mlp", torch::nn::Linear(kPointEmbedFeatures + 3, out_dim));
 }
 
-torch::Tensor PointEmbedImpl::forward(const torch::Tensor& xyz) {
-  // sin/cos of projections up to ~400 rad: always fp32 (bf16 would lose whole radians)
+torch::Tensor PointEmbedImpl::features(const torch::Tensor& xyz) {
+  // sin/cos of projections up to ~400 rad: always fp32 (bf16 would lose whole radians), so
+  // the training forward (bf16 autocast) sees the same features as generation (no autocast)
+  c10::impl::ExcludeDispatchKeyGuard no_autocast(c10::DispatchKey::AutocastCPU);
   auto p = xyz.to(torch::kFloat);
   auto proj = torch::matmul(p, basis.to(torch::kFloat));
-  auto feats = torch::cat({proj.sin(), proj.cos(), p}, -1);
+  return torch::cat({proj.sin(), proj.cos(), p}, -1);
+}
+
+torch::Tensor PointEmbedImpl::forward(const torch::Tensor& xyz) {
+  auto feats = features(xyz);
   return mlp->forward(feats.to(mlp->weight.scalar_type()));
 }
 

@@ -3,6 +3,8 @@
 
 #include <map>
 
+#include <ATen/autocast_mode.h>
+
 #include "treemesh/error.hpp"
 #include "treemesh/model/model_config.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
@@ -135,6 +137,30 @@ TEST(ModelStructure, PointEmbedBasisIsBlockDiagonalPowersOfTwoPi) {
   check("after to_dtype(bf16)");
   m->to_dtype(torch::kFloat);
   check("after to_dtype(fp32)");
+}
+
+// The training forward runs under bf16 autocast, which would turn the projection matmul into
+// a bf16 one (the basis and the points rounded: up to 0.4 rad off at 201 rad); the features
+// must be the fp32 ones generation computes.
+TEST(ModelStructure, PointEmbedFeaturesAreFp32UnderAutocast) {
+  TreeMeshGPT m(model_preset("tiny"));
+  torch::NoGradGuard g;
+  torch::manual_seed(5);
+  auto xyz = torch::rand({2, 300, 3}) - 0.5;
+  auto plain = m->pc_encoder->point_embed->features(xyz);
+  at::autocast::set_cpu_enabled(true);
+  at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+  at::autocast::increment_nesting();
+  auto under = m->pc_encoder->point_embed->features(xyz);
+  auto bf16_matmul = torch::matmul(xyz, m->pc_encoder->point_embed->basis);  // what autocast does to it
+  at::autocast::decrement_nesting();
+  at::autocast::clear_cache();
+  at::autocast::set_cpu_enabled(false);
+  EXPECT_EQ(under.scalar_type(), torch::kFloat);
+  EXPECT_TRUE(torch::equal(plain, under));
+  ASSERT_EQ(bf16_matmul.scalar_type(), torch::kBFloat16);  // the hazard is real
+  auto exact = torch::matmul(xyz, m->pc_encoder->point_embed->basis);
+  EXPECT_GT((bf16_matmul.to(torch::kFloat) - exact).abs().max().item<float>(), 0.05f);
 }
 
 // The one layout function (core) and the LibTorch modules agree, key by key and in order,

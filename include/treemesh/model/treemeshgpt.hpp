@@ -36,6 +36,9 @@ class PointEmbedImpl : public torch::nn::Module {
  public:
   explicit PointEmbedImpl(int64_t out_dim);
   torch::Tensor forward(const torch::Tensor& xyz);  // [..., 3] float -> [..., C]
+  // [sin(proj), cos(proj), xyz] [..., 51] in fp32 with proj = xyz @ basis, also under bf16
+  // autocast (which would run the matmul in bf16: 0.4 rad off at 201 rad). [O(n)]
+  torch::Tensor features(const torch::Tensor& xyz);
   torch::Tensor basis;
   torch::nn::Linear mlp{nullptr};
 };
