@@ -20,6 +20,7 @@
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/halfedge.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/mesh/orient.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 
@@ -234,7 +235,7 @@ MapResult map_file(const InputFile& f, const BuildOptions& opt) {
   if (!topo.tokenizable() && topo.issues.front().kind == ManifoldIssue::DuplicateDirectedEdge) {
     // maybe only some faces are wound the other way: re-orient and look again
     QuantMesh fixed = q;
-    const int64_t flipped = orient_consistently(fixed);
+    const int64_t flipped = fix_winding(fixed, WindingPolicy::MajorityOrRefuse);
     if (flipped > 0) {
       fixed = clean_and_sort(fixed);
       Topology t2 = analyze_topology(fixed);
@@ -254,7 +255,7 @@ MapResult map_file(const InputFile& f, const BuildOptions& opt) {
       dropped += n;
       fixed = clean_and_sort(fixed);
       QuantMesh oriented = fixed;
-      if (orient_consistently(oriented) > 0) fixed = clean_and_sort(oriented);
+      if (fix_winding(oriented, WindingPolicy::MajorityOrRefuse) > 0) fixed = clean_and_sort(oriented);
     }
     Topology t2 = analyze_topology(fixed);
     if (t2.tokenizable() && double(dropped) <= opt.drop_nonmanifold * double(q.F.size()) &&

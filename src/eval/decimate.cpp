@@ -2,7 +2,7 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/eval/baselines.hpp"
-#include "treemesh/eval/mesh_stats.hpp"
+#include "treemesh/mesh/weld.hpp"
 
 namespace treemesh::eval {
 
@@ -29,7 +29,7 @@ Mesh compact(const std::vector<Vec3>& V, const std::vector<unsigned>& indices) {
 
 Mesh decimate_to_faces(const Mesh& input, int64_t faces) {
   if (faces < 1) fail("decimate: face budget must be at least 1 (got {})", faces);
-  Mesh m = weld_identical_positions(input);
+  const Mesh m = weld_mesh(input, WeldOrder::Sorted);
   std::vector<unsigned> indices;
   indices.reserve(3 * m.F.size());
   for (const Face& f : m.F)

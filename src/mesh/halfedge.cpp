@@ -1,10 +1,11 @@
-// Half-edges and twins without hashing: half-edges are bucketed by tail vertex (counting
-// sort), and the twin of (u, v) is looked up in the small bucket of v. [O(F) total]
+// Half-edges, twins and topology as clients of the edge map (edge_map.hpp): a half-edge's
+// twin is the first half-edge of its edge that runs the other way. [O(F) total]
 #include "treemesh/mesh/halfedge.hpp"
 
 #include <fmt/format.h>
 
-#include <numeric>
+#include "treemesh/mesh/edge_map.hpp"
+#include "treemesh/util/union_find.hpp"
 
 namespace treemesh {
 
@@ -24,43 +25,45 @@ std::optional<ManifoldIssue> build_halfedges(const QuantMesh& m, HalfEdgeMesh& h
       he.tail[3 * f + k] = a;
       he.head[3 * f + k] = b;
     }
-  // CSR buckets of outgoing half-edges per vertex, in half-edge order.
-  std::vector<int32_t> start(nv + 1, 0), out(nh);
-  for (int32_t h = 0; h < nh; ++h) ++start[he.tail[h] + 1];
-  std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<int32_t> fill(start.begin(), start.end() - 1);
-  for (int32_t h = 0; h < nh; ++h) out[fill[he.tail[h]]++] = h;
+  const EdgeMap em = build_edge_map(m.F, nv);
 
-  // All twins are found even when an issue exists, so that topology counts stay meaningful;
-  // the first issue is returned.
-  std::optional<ManifoldIssue> issue;
-  for (int32_t h = 0; h < nh; ++h) {
-    const int32_t u = he.tail[h], v = he.head[h];
-    for (int32_t i = start[u]; i < start[u + 1] && !issue; ++i) {
-      int32_t g = out[i];
-      if (g != h && he.head[g] == v) {
-        int32_t f1 = std::min(h, g) / 3, f2 = std::max(h, g) / 3;
-        issue = ManifoldIssue{
-            ManifoldIssue::DuplicateDirectedEdge,
-            fmt::format("directed edge ({}, {}) is used by faces {} and {}: non-manifold edge "
-                        "or inconsistent winding",
-                        u, v, f1, f2)};
-      }
+  // All twins are found even when an issue exists, so that topology counts stay meaningful.
+  // The issue reported is the one at the lowest half-edge that shares its direction with
+  // another: the first two half-edges of that direction on its edge.
+  int32_t dup_h = -1, dup_g = -1;
+  for (int32_t e = 0; e < em.num_edges(); ++e) {
+    // first[d]: first half-edge running lo -> hi (d = 1) or hi -> lo (d = 0); second[d] the next
+    int32_t first[2] = {-1, -1}, second[2] = {-1, -1};
+    for (int32_t i = 0; i < em.count(e); ++i) {
+      const int32_t h = em.use(e, i), d = em.forward[h];
+      if (first[d] < 0)
+        first[d] = h;
+      else if (second[d] < 0)
+        second[d] = h;
     }
-    for (int32_t i = start[v]; i < start[v + 1]; ++i)
-      if (he.head[out[i]] == u) {
-        he.twin[h] = out[i];
-        break;
-      }
+    const bool loop = em.E[e][0] == em.E[e][1];  // every half-edge runs both ways
+    for (int32_t i = 0; i < em.count(e); ++i) {
+      const int32_t h = em.use(e, i);
+      he.twin[h] = loop ? em.use(e, 0) : first[!em.forward[h]];
+    }
+    for (int d = 0; d < 2; ++d)
+      if (second[d] >= 0 && (dup_h < 0 || first[d] < dup_h)) dup_h = first[d], dup_g = second[d];
   }
+  std::optional<ManifoldIssue> issue;
+  if (dup_h >= 0)
+    issue = ManifoldIssue{
+        ManifoldIssue::DuplicateDirectedEdge,
+        fmt::format("directed edge ({}, {}) is used by faces {} and {}: non-manifold edge "
+                    "or inconsistent winding",
+                    he.tail[dup_h], he.head[dup_h], dup_h / 3, dup_g / 3)};
   // A vertex with two outgoing boundary half-edges joins two fans of faces at one point.
-  for (int32_t v = 0; v < nv; ++v) {
-    int n = 0;
-    for (int32_t i = start[v]; i < start[v + 1]; ++i) n += he.twin[out[i]] < 0;
-    if (n > 1 && !issue)
+  std::vector<int32_t> boundary_out(nv, 0);
+  for (int32_t h = 0; h < nh; ++h) boundary_out[he.tail[h]] += he.twin[h] < 0;
+  for (int32_t v = 0; v < nv && !issue; ++v)
+    if (boundary_out[v] > 1)
       issue = ManifoldIssue{ManifoldIssue::NonManifoldVertex,
-                            fmt::format("vertex {} has {} boundary fans: non-manifold vertex", v, n)};
-  }
+                            fmt::format("vertex {} has {} boundary fans: non-manifold vertex", v,
+                                        boundary_out[v])};
   return issue;
 }
 
@@ -72,20 +75,11 @@ Topology analyze_topology(const QuantMesh& m) {
     // Keep going with the twins found so far so the counts below still mean something.
   }
   const int32_t nh = he.size();
-  const int32_t nf = nh / 3;
-  // Edge-connected components by union-find over twins.
-  std::vector<int32_t> parent(nf);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (int32_t h = 0; h < nh; ++h) {
-    if (he.twin[h] < 0) continue;
-    int32_t a = find(h / 3), b = find(he.twin[h] / 3);
-    if (a != b) parent[a] = b;
-  }
-  for (int32_t f = 0; f < nf; ++f) t.components += find(f) == f;
+  // Edge-connected components: faces joined across twins.
+  UnionFind faces(size_t(nh / 3));
+  for (int32_t h = 0; h < nh; ++h)
+    if (he.twin[h] >= 0) faces.unite(h / 3, he.twin[h] / 3);
+  t.components = faces.sets();
   // Boundary loops: follow boundary half-edges head to tail (one per vertex when manifold).
   std::vector<int32_t> boundary_out(he.num_vertices, -1);
   for (int32_t h = 0; h < nh; ++h)

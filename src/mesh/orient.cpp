@@ -1,69 +1,65 @@
-// Winding repair and inversion (orient.hpp).
+// Winding repair and inversion (orient.hpp), a client of the edge map.
 #include "treemesh/mesh/orient.hpp"
 
 #include <algorithm>
-#include <tuple>
 #include <utility>
-#include <vector>
+
+#include "treemesh/mesh/edge_map.hpp"
 
 namespace treemesh {
 
-namespace {
-
-// One directed edge (a -> b) of face f, keyed by its undirected pair.
-struct EdgeUse {
-  int32_t lo, hi;
-  int32_t face;
-  bool forward;  // a < b: the face runs lo -> hi
-};
-
-}  // namespace
-
-int64_t fix_winding(Mesh& m) {
-  const int64_t nf = int64_t(m.F.size());
-  std::vector<EdgeUse> uses;
-  uses.reserve(size_t(nf) * 3);
-  for (int32_t f = 0; f < int32_t(nf); ++f)
-    for (int c = 0; c < 3; ++c) {
-      const int32_t a = m.F[f][c], b = m.F[f][(c + 1) % 3];
-      uses.push_back({std::min(a, b), std::max(a, b), f, a < b});
-    }
-  std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
-    return std::tie(x.lo, x.hi, x.face) < std::tie(y.lo, y.hi, y.face);
-  });
-  // adjacency over edges used by exactly two faces: (neighbour, same direction as seen now)
-  std::vector<std::vector<std::pair<int32_t, bool>>> adj{size_t(nf)};
-  for (size_t i = 0; i < uses.size();) {
-    size_t j = i;
-    while (j < uses.size() && uses[j].lo == uses[i].lo && uses[j].hi == uses[i].hi) ++j;
-    if (j - i == 2 && uses[i].face != uses[i + 1].face) {
-      const bool same = uses[i].forward == uses[i + 1].forward;  // as the faces are now
-      adj[size_t(uses[i].face)].push_back({uses[i + 1].face, same});
-      adj[size_t(uses[i + 1].face)].push_back({uses[i].face, same});
-    }
-    i = j;
-  }
-  // flip[f]: whether f ends up reversed; a neighbour must be reversed relative to f exactly
+int64_t fix_winding(std::vector<Face>& F, int32_t num_vertices, WindingPolicy policy) {
+  const bool majority = policy == WindingPolicy::MajorityOrRefuse;
+  const EdgeMap em = build_edge_map(F, num_vertices);
+  if (majority)
+    for (int32_t e = 0; e < em.num_edges(); ++e)
+      if (em.count(e) > 2) return -1;
+  // The half-edge of the other face on h's edge when exactly two faces share it, else -1.
+  auto across = [&](int32_t h) {
+    const int32_t e = em.edge_of[h];
+    if (em.count(e) != 2) return -1;
+    const int32_t g = em.use(e, 0) == h ? em.use(e, 1) : em.use(e, 0);
+    return EdgeMap::face(g) == EdgeMap::face(h) ? -1 : g;
+  };
+  const int32_t nf = static_cast<int32_t>(F.size());
+  // state[f]: whether f ends up reversed; a neighbour must be reversed relative to f exactly
   // when the two currently run their shared edge the same way
   std::vector<int8_t> state(size_t(nf), -1);
   std::vector<int32_t> queue;
-  int64_t flipped = 0;
-  for (int32_t seed = 0; seed < int32_t(nf); ++seed) {
-    if (state[size_t(seed)] >= 0) continue;
-    state[size_t(seed)] = 0;
+  for (int32_t seed = 0; seed < nf; ++seed) {
+    if (state[seed] >= 0) continue;
+    state[seed] = 0;
     queue.assign(1, seed);
-    for (size_t head = 0; head < queue.size(); ++head) {
-      const int32_t f = queue[head];
-      for (auto [g, same] : adj[size_t(f)]) {
-        if (state[size_t(g)] >= 0) continue;
-        state[size_t(g)] = int8_t(state[size_t(f)] ^ int8_t(same));
-        queue.push_back(g);
+    for (size_t qi = 0; qi < queue.size(); ++qi) {
+      const int32_t f = queue[qi];
+      // neighbours in edge order (not corner order), which fixes what a non-orientable patch
+      // gets under Trimesh
+      int32_t sides[3] = {3 * f, 3 * f + 1, 3 * f + 2};
+      std::sort(sides, sides + 3, [&](int32_t a, int32_t b) { return em.edge_of[a] < em.edge_of[b]; });
+      for (int32_t h : sides) {
+        const int32_t g = across(h);
+        if (g < 0) continue;
+        const int32_t nb = EdgeMap::face(g);
+        const int8_t want = int8_t(state[f] ^ int8_t(em.forward[h] == em.forward[g]));
+        if (state[nb] < 0) {
+          state[nb] = want;
+          queue.push_back(nb);
+        } else if (majority && state[nb] != want) {
+          return -1;  // non-orientable patch
+        }
       }
     }
+    if (majority) {
+      size_t flipped = 0;
+      for (int32_t f : queue) flipped += size_t(state[f]);
+      if (flipped * 2 > queue.size())
+        for (int32_t f : queue) state[f] ^= 1;
+    }
   }
-  for (int64_t f = 0; f < nf; ++f)
-    if (state[size_t(f)] == 1) {
-      std::swap(m.F[size_t(f)][1], m.F[size_t(f)][2]);
+  int64_t flipped = 0;
+  for (int32_t f = 0; f < nf; ++f)
+    if (state[f] == 1) {
+      std::swap(F[f][1], F[f][2]);
       ++flipped;
     }
   return flipped;
@@ -86,7 +82,7 @@ bool fix_inversion(Mesh& m) {
 
 OrientReport fix_normals(Mesh& m) {
   OrientReport r;
-  r.flipped = fix_winding(m);
+  r.flipped = fix_winding(m, WindingPolicy::Trimesh);
   r.inverted = fix_inversion(m);
   return r;
 }

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "treemesh/error.hpp"
+#include "treemesh/mesh/weld.hpp"
 #include "treemesh/util/flat_hash.hpp"
 
 namespace treemesh {
@@ -13,11 +14,6 @@ namespace {
 
 void check_bits(int bits) {
   if (bits < 5 || bits > 10) fail("bit depth {} is outside 5..10", bits);
-}
-
-uint64_t pack3(int32_t a, int32_t b, int32_t c) {
-  return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 42) ^
-         (static_cast<uint64_t>(static_cast<uint32_t>(b)) << 21) ^ static_cast<uint64_t>(static_cast<uint32_t>(c));
 }
 
 }  // namespace
@@ -82,15 +78,11 @@ QuantMesh clean_and_sort(const QuantMesh& in, CleanReport* report) {
 
   // 1. Weld vertices on the same grid cell (first occurrence wins the index).
   if (in.V.size() >= (1u << 21)) fail("meshes with more than {} vertices are not supported", (1u << 21) - 1);
-  FlatHashMap64 cell(in.V.size());
-  std::vector<int32_t> weld(in.V.size());
+  const Weld cells = weld_positions(in.V, WeldOrder::FirstOccurrence);
+  const std::vector<int32_t>& weld = cells.remap;
   std::vector<IVec3> welded;
-  welded.reserve(in.V.size());
-  for (size_t i = 0; i < in.V.size(); ++i) {
-    auto [id, inserted] = cell.emplace(pack3(in.V[i][0], in.V[i][1], in.V[i][2]), static_cast<int32_t>(welded.size()));
-    if (inserted) welded.push_back(in.V[i]);
-    weld[i] = id;
-  }
+  welded.reserve(cells.first.size());
+  for (int32_t i : cells.first) welded.push_back(in.V[i]);
 
   // 2. Drop degenerate faces, then exact duplicates (same cyclic order; first one kept).
   std::vector<Face> faces;

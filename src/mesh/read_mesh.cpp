@@ -10,44 +10,32 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <unordered_map>
+#include <limits>
 
 #include "treemesh/data/game_formats.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/mesh/weld.hpp"
 
 namespace treemesh {
 namespace {
 
-struct Vec3Hash {
-  size_t operator()(const Vec3& v) const {
-    size_t h = 1469598103934665603ull;
-    for (double c : v) {
-      uint64_t bits;
-      double z = c == 0.0 ? 0.0 : c;  // -0 and +0 are one position
-      std::memcpy(&bits, &z, 8);
-      h = (h ^ bits) * 1099511628211ull;
-    }
-    return h;
-  }
-};
-
+// Appends the meshes of `node` and its children to `out` unwelded, transforms applied.
 void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
-                 Mesh& out, std::unordered_map<Vec3, int32_t, Vec3Hash>& index,
-                 const std::string& path, int depth) {
+                 Mesh& out, const std::string& path, int depth) {
   if (depth > 256) fail("{}: scene graph deeper than 256 nodes", path);
   const aiMatrix4x4 xf = parent * node->mTransformation;
   for (unsigned mi = 0; mi < node->mNumMeshes; ++mi) {
     const aiMesh* mesh = scene->mMeshes[node->mMeshes[mi]];
-    std::vector<int32_t> remap(mesh->mNumVertices);
+    if (out.V.size() + mesh->mNumVertices > size_t(std::numeric_limits<int32_t>::max()))
+      fail("{}: more than 2^31 - 1 vertices", path);
+    const int32_t base = static_cast<int32_t>(out.V.size());
     for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
       aiVector3D p = xf * mesh->mVertices[i];
       Vec3 v{p.x, p.y, p.z};
       if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
         fail("{}: mesh '{}' vertex {} has a non-finite coordinate", path, mesh->mName.C_Str(), i);
-      auto [it, inserted] = index.emplace(v, static_cast<int32_t>(out.V.size()));
-      if (inserted) out.V.push_back(v);
-      remap[i] = it->second;
+      out.V.push_back(v);
     }
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
@@ -58,13 +46,13 @@ void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& pa
         if (idx >= mesh->mNumVertices)
           fail("{}: face {} of mesh '{}' has corner {} outside [0, {})", path, f,
                mesh->mName.C_Str(), idx, mesh->mNumVertices);
-        t[k] = remap[idx];
+        t[k] = base + static_cast<int32_t>(idx);
       }
       out.F.push_back(t);
     }
   }
   for (unsigned c = 0; c < node->mNumChildren; ++c)
-    append_node(scene, node->mChildren[c], xf, out, index, path, depth + 1);
+    append_node(scene, node->mChildren[c], xf, out, path, depth + 1);
 }
 
 // Element counts declared in an OFF or PLY header must fit in the file: assimp trusts them
@@ -129,11 +117,10 @@ Mesh read_mesh(const std::string& path) {
       if (c == '\n') c = ' ';
     fail("{}: cannot read: {}", path, why.empty() ? "unknown format" : why);
   }
-  Mesh out;
-  std::unordered_map<Vec3, int32_t, Vec3Hash> index;
-  append_node(scene, scene->mRootNode, aiMatrix4x4(), out, index, path, 0);
-  if (out.F.empty()) fail("{}: no triangles", path);
-  return out;
+  Mesh raw;
+  append_node(scene, scene->mRootNode, aiMatrix4x4(), raw, path, 0);
+  if (raw.F.empty()) fail("{}: no triangles", path);
+  return weld_mesh(raw, WeldOrder::FirstOccurrence);
 }
 
 }  // namespace treemesh

@@ -7,6 +7,7 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/quantize.hpp"
+#include "treemesh/mesh/weld.hpp"
 #include "treemesh/model/sampler.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 
@@ -233,14 +234,9 @@ GenerateResult generate_mesh(TreeMeshGPTImpl& model, const torch::Tensor& points
 Mesh assemble_output(const QuantMesh& m) {
   Mesh out;
   std::vector<int32_t> remap(m.V.size(), -1);
-  std::unordered_map<int64_t, int32_t> by_position;
-  const int64_t Q = int64_t{1} << m.bits;
+  const Weld cells = weld_positions(m.V);  // merge equal positions into their first vertex
   std::vector<int32_t> canon(m.V.size());
-  for (size_t i = 0; i < m.V.size(); ++i) {
-    const auto& q = m.V[i];
-    int64_t key = q[0] + Q * (q[1] + Q * q[2]);
-    canon[i] = by_position.emplace(key, int32_t(i)).first->second;  // merge equal positions
-  }
+  for (size_t i = 0; i < m.V.size(); ++i) canon[i] = cells.first[cells.remap[i]];
   std::unordered_set<uint64_t> seen;
   for (const Face& f0 : m.F) {
     bool bad = false;

@@ -6,6 +6,7 @@
 #include "treemesh/data/orient.hpp"
 #include "treemesh/data/silhouette.hpp"
 #include "treemesh/mesh/halfedge.hpp"
+#include "treemesh/mesh/orient.hpp"
 #include "treemesh/mesh/quantize.hpp"
 
 namespace treemesh {
@@ -68,13 +69,13 @@ TEST(DatasetRepair, OrientConsistentlyFlipsTheMinority) {
   std::swap(bad.F[2][1], bad.F[2][2]);
   std::swap(bad.F[6][1], bad.F[6][2]);
   EXPECT_FALSE(analyze_topology(clean_and_sort(bad)).tokenizable());
-  EXPECT_EQ(orient_consistently(bad), 2);
+  EXPECT_EQ(fix_winding(bad, WindingPolicy::MajorityOrRefuse), 2);
   EXPECT_EQ(bad.F, q.F);
-  EXPECT_EQ(orient_consistently(bad), 0);
+  EXPECT_EQ(fix_winding(bad, WindingPolicy::MajorityOrRefuse), 0);
   QuantMesh fin = q;  // a third face on edge (0, 1)
   fin.V.push_back({0, 0, 0});
   fin.F.push_back({0, 1, 6});
-  EXPECT_EQ(orient_consistently(fin), -1);
+  EXPECT_EQ(fix_winding(fin, WindingPolicy::MajorityOrRefuse), -1);
 }
 
 TEST(DatasetRepair, BackfaceCopiesAreRemoved) {

@@ -91,6 +91,46 @@ TEST(MeshOrient, EdgesOfThreeFacesAreNotCrossed) {
   EXPECT_EQ(fix_normals(empty).flipped, 0);
 }
 
+// The two policies differ in which winding a patch keeps and in what they refuse.
+TEST(MeshOrient, PoliciesKeepTheLowestFaceOrTheMajority) {
+  const Mesh sphere = uv_sphere(12, 16);
+  Mesh lowest = sphere, majority = sphere;
+  std::swap(lowest.F[0][1], lowest.F[0][2]);
+  std::swap(majority.F[0][1], majority.F[0][2]);
+  const int64_t nf = int64_t(sphere.F.size());
+  EXPECT_EQ(fix_winding(lowest, WindingPolicy::Trimesh), nf - 1);  // all but face 0 flipped
+  EXPECT_TRUE(consistently_wound(lowest));
+  EXPECT_LT(signed_volume(lowest), 0);
+  EXPECT_EQ(fix_winding(majority, WindingPolicy::MajorityOrRefuse), 1);
+  EXPECT_EQ(majority.F, sphere.F);
+}
+
+TEST(MeshOrient, MajorityRefusesFinsAndMoebiusStrips) {
+  Mesh fin;
+  fin.V = {{0, 0, 0}, {1, 0, 0}, {0.5, 1, 0}, {0.5, -1, 0}, {0.5, 0, 1}};
+  fin.F = {{0, 1, 2}, {0, 3, 1}, {1, 0, 4}};  // face 2 is wound against face 0
+  const Mesh before = fin;
+  EXPECT_EQ(fix_winding(fin, WindingPolicy::MajorityOrRefuse), -1);
+  EXPECT_EQ(fin.F, before.F);
+  // a Moebius strip of 8 quads: no winding agrees across every edge
+  Mesh strip;
+  const int n = 8;
+  for (int i = 0; i < n; ++i) {
+    const double t = 2 * M_PI * i / n;
+    for (double w : {-0.2, 0.2})
+      strip.V.push_back({(1 + w * std::cos(t / 2)) * std::cos(t), (1 + w * std::cos(t / 2)) * std::sin(t), w * std::sin(t / 2)});
+  }
+  for (int i = 0; i < n; ++i) {
+    int a = 2 * i, b = 2 * i + 1, c = 2 * ((i + 1) % n), d = c + 1;
+    if (i == n - 1) std::swap(c, d);  // the half twist
+    strip.F.push_back({a, c, b});
+    strip.F.push_back({b, c, d});
+  }
+  Mesh trimesh = strip;
+  EXPECT_EQ(fix_winding(strip, WindingPolicy::MajorityOrRefuse), -1);
+  EXPECT_GE(fix_winding(trimesh, WindingPolicy::Trimesh), 0);  // some winding, no refusal
+}
+
 TEST(MeshOrient, RealMeshIsAlreadyConsistent) {
   Mesh nut = read_mesh(test::shared_dir() + "/meshes/objaverse_nut.obj");
   const Mesh before = nut;

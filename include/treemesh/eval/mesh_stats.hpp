@@ -22,10 +22,7 @@ struct MeshStats {
   double bbox_diagonal = 0.0;
 };
 
-// [O(V log V + F log F)]
+// Welds identical positions (weld_mesh, sorted), then reads the edge map. [O(V log V + F)]
 MeshStats compute_mesh_stats(const Mesh& m);
-
-// m with vertices at identical positions merged (faces re-indexed, face order kept). [O(V log V)]
-Mesh weld_identical_positions(const Mesh& m);
 
 }  // namespace treemesh::eval
