@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/token/tokenizer_bench.hpp"
 
@@ -14,11 +15,11 @@ using namespace treemesh;
 const bool registered = cli::add_command(
     "bench tokenize", "Tokenizer encode/decode speed on meshes (file reading excluded)", [](CLI::App& sub) {
       auto files = std::make_shared<std::vector<std::string>>();
-      auto bits = std::make_shared<int>(7);
+      auto bits = std::make_shared<int>(QuantMesh{}.bits);
       auto repeats = std::make_shared<int>(9);
       auto as_json = std::make_shared<bool>(false);
       sub.add_option("MESH", *files, "mesh files")->required();
-      sub.add_option("--bits", *bits, "quantization bits (5..10)")->check(CLI::Range(5, 10));
+      cli::add_bits_option(sub, *bits);
       sub.add_option("--repeats", *repeats, "runs per measurement; the median is reported")->check(CLI::Range(1, 1000));
       sub.add_flag("--json", *as_json, "one JSON object with encode_faces_per_s and decode_faces_per_s");
       return [=] {

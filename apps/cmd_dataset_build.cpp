@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "treemesh/data/build.hpp"
 #include "treemesh/error.hpp"
 
@@ -28,7 +29,7 @@ const bool build_registered = treemesh::cli::add_command(
       auto quiet = std::make_shared<bool>(false);
       sub.add_option("inputs", o->inputs, "SRC_DIR... (searched recursively)")->required();
       sub.add_option("-o,--output", o->output, "DATASET folder")->required();
-      sub.add_option("--bits", o->bits, "quantization bits (5..10)")->capture_default_str();
+      treemesh::cli::add_bits_option(sub, o->bits);
       sub.add_option("--min-faces", o->min_faces, "fewest faces after cleaning")->capture_default_str();
       sub.add_option("--max-faces", o->max_faces, "most faces after cleaning")->capture_default_str();
       sub.add_option("--shard", *shard, "I/N: map only files i with i % N == I (merge afterwards)");

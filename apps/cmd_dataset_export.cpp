@@ -1,5 +1,5 @@
 // `treemesh dataset export DATASET -o DIR [--split eval]`: one mesh file per sample of a
-// split, e.g. the held-out minetest meshes as references for `treemesh bench-quality`.
+// split, e.g. the held-out minetest meshes as references for `treemesh bench quality`.
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -53,7 +53,7 @@ int run_export(const ExportArgs& a) {
 }
 
 const bool registered = treemesh::cli::add_command(
-    "dataset export", "write the meshes of one split as files (e.g. eval references for bench-quality)",
+    "dataset export", "write the meshes of one split as files (e.g. eval references for bench quality)",
     [](CLI::App& sub) {
       auto a = std::make_shared<ExportArgs>();
       sub.add_option("dataset", a->dir, "DATASET folder")->required();

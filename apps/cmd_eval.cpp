@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/eval/metrics.hpp"
 #include "treemesh/eval/pairs.hpp"
@@ -20,7 +21,7 @@ const bool registered = cli::add_command(
     [](CLI::App& sub) {
       struct Args {
         std::string pred, ref, pairs, out, normalize = "independent";
-        int64_t points = 100000;
+        int64_t points = EvalOptions{}.points;
         uint64_t seed = EvalOptions{}.seed;
         bool json = false;
       };
@@ -28,7 +29,7 @@ const bool registered = cli::add_command(
       sub.add_option("pred", a->pred, "predicted mesh");
       sub.add_option("ref", a->ref, "reference mesh");
       sub.add_option("--pairs", a->pairs, "list file ('PRED REF [NAME]' per line) or folder with pred/ and ref/");
-      sub.add_option("--points", a->points, "samples per mesh for the Chamfer distance")->capture_default_str();
+      cli::add_metric_points_option(sub, a->points);
       sub.add_option("--seed", a->seed, "sampling seed (same on both meshes)")->capture_default_str();
       sub.add_option("--normalize", a->normalize, "independent | reference | none")->capture_default_str();
       sub.add_flag("--json", a->json, "print JSON instead of Markdown");

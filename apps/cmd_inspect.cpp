@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "treemesh/mesh/halfedge.hpp"
 #include "treemesh/mesh/pipeline.hpp"
 #include "treemesh/token/tree_sequence.hpp"
@@ -73,11 +74,11 @@ void print_text(const json& j) {
 const bool registered = treemesh::cli::add_command(
     "inspect", "Faces, topology, manifold verdict and sequence lengths of meshes", [](CLI::App& sub) {
       auto files = std::make_shared<std::vector<std::string>>();
-      auto bits = std::make_shared<int>(7);
+      auto bits = std::make_shared<int>(QuantMesh{}.bits);
       auto as_json = std::make_shared<bool>(false);
       auto no_norm = std::make_shared<bool>(false);
       sub.add_option("MESH", *files, "mesh files (anything assimp reads)")->required();
-      sub.add_option("--bits", *bits, "quantization bits (5..10)")->check(CLI::Range(5, 10));
+      treemesh::cli::add_bits_option(sub, *bits);
       sub.add_flag("--json", *as_json, "machine-readable output (one JSON array)");
       sub.add_flag("--no-normalize", *no_norm, "coordinates are already in [-0.5, 0.5]: only quantize");
       return [=] {

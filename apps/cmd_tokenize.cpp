@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/pipeline.hpp"
@@ -15,12 +16,12 @@ const bool tokenize_registered = cli::add_command(
     "tokenize", "Mesh -> tree sequence file (.json or .tmsq)", [](CLI::App& sub) {
       auto in = std::make_shared<std::string>();
       auto out = std::make_shared<std::string>();
-      auto bits = std::make_shared<int>(7);
+      auto bits = std::make_shared<int>(QuantMesh{}.bits);
       auto no_norm = std::make_shared<bool>(false);
       auto quiet = std::make_shared<bool>(false);
       sub.add_option("MESH", *in, "input mesh")->required();
       sub.add_option("-o,--output", *out, "output sequence file: .json (readable) or .tmsq (binary)")->required();
-      sub.add_option("--bits", *bits, "quantization bits (5..10)")->check(CLI::Range(5, 10));
+      cli::add_bits_option(sub, *bits);
       sub.add_flag("--no-normalize", *no_norm, "coordinates are already in [-0.5, 0.5]: only quantize");
       sub.add_flag("-q,--quiet", *quiet, "no summary line");
       return [=] {
@@ -34,7 +35,7 @@ const bool tokenize_registered = cli::add_command(
         s.mesh = std::move(p.quantized);
         write_sequence_file(s, *out);
         if (!*quiet)
-          fmt::print(stderr, "{}: {} faces, {} components, {} steps -> {}\n", *in, s.mesh.F.size(),
+          fmt::print("{}: {} faces, {} components, {} steps -> {}\n", *in, s.mesh.F.size(),
                      s.traversal.components.size(), s.traversal.size(), *out);
         return 0;
       };
@@ -60,7 +61,7 @@ const bool detokenize_registered = cli::add_command(
         QuantMesh q = s.mesh;
         q.F = r.faces;
         write_mesh(dequantize(q), *out);
-        fmt::print(stderr, "{}: {} faces -> {}\n", *in, r.faces.size(), *out);
+        fmt::print("{}: {} faces -> {}\n", *in, r.faces.size(), *out);
         return 0;
       };
     });

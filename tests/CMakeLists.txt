@@ -13,7 +13,8 @@ gtest_discover_tests(treemesh_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS 
 if(TREEMESH_WITH_TORCH AND TARGET treemesh_torch)
   file(GLOB TORCH_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/torch/*.cpp)
   if(TORCH_TESTS)
-    add_executable(treemesh_torch_tests ${TORCH_TESTS})
+    # core/test_util.cpp: the shared helpers (running the CLI, temporary folders).
+    add_executable(treemesh_torch_tests ${TORCH_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/core/test_util.cpp)
     target_link_libraries(treemesh_torch_tests PRIVATE treemesh_torch GTest::gtest_main)
     target_include_directories(treemesh_torch_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(treemesh_torch_tests PRIVATE

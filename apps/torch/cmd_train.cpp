@@ -4,6 +4,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -50,15 +51,44 @@ void ensure_passive_openmp() {
 }
 extern "C" void on_signal(int) { g_interrupt = true; }
 
+// Flags that each override one TrainConfig field. A flag is declared here once, with the field
+// it sets, and only a flag given on the command line changes the config; the others keep the
+// config file's (or the preset's) value.
+class ConfigFlags {
+ public:
+  template <typename T>
+  CLI::Option* add(CLI::App& sub, const std::string& flag, T TrainConfig::*field, const std::string& help) {
+    auto value = std::make_shared<T>();
+    CLI::Option* o = sub.add_option(flag, *value, help);
+    setters_.push_back([o, value, field](TrainConfig& c) {
+      if (o->count()) c.*field = *value;
+    });
+    return o;
+  }
+  // A flag that sets `field` to false when given (--no-bf16, --quiet).
+  CLI::Option* add_off(CLI::App& sub, const std::string& flag, bool TrainConfig::*field, const std::string& help) {
+    CLI::Option* o = sub.add_flag(flag, help);
+    setters_.push_back([o, field](TrainConfig& c) {
+      if (o->count()) c.*field = false;
+    });
+    return o;
+  }
+  // Applies the flags that were given, in declaration order. [O(flags)]
+  void apply(TrainConfig& c) const {
+    for (auto& set : setters_) set(c);
+  }
+
+ private:
+  std::vector<std::function<void(TrainConfig&)>> setters_;
+};
+
 struct TrainArgs {
-  std::string data, preset, out, config, export_path, init_weights, dtype = "bf16";
+  std::string data, preset, out, config, export_path, dtype = "bf16";
   std::vector<std::string> files;
-  int64_t steps = 0, batch = 0, accumulate = 0, max_faces = 0, max_samples = 0, checkpoint_every = 0,
-          val_every = 0, val_samples = -1, warmup = -1;
-  double lr = 0;
-  int64_t seed = -1;
-  int threads = 0;
-  bool resume = false, no_bf16 = false, no_augment = false, quiet = false;
+  bool resume = false;
+  ConfigFlags run_flags;       // also applied when resuming: training longer, quiet
+  ConfigFlags new_run_flags;   // only for a new run (a resume keeps its saved config)
+  CLI::Option* lr = nullptr;
 };
 
 // Flags override the config file, which overrides the preset's defaults.
@@ -71,22 +101,9 @@ TrainConfig effective_config(const TrainArgs& a) {
   }
   if (!a.data.empty()) c.data = a.data, c.files.clear();
   if (!a.files.empty()) c.files = a.files, c.data.clear();
-  if (!a.init_weights.empty()) c.init_weights = a.init_weights;
-  if (a.steps) c.steps = a.steps;
-  if (a.batch) c.batch = a.batch;
-  if (a.accumulate) c.accumulate = a.accumulate;
-  if (a.max_faces) c.max_faces = a.max_faces;
-  if (a.max_samples) c.max_samples = a.max_samples;
-  if (a.checkpoint_every) c.checkpoint_every = a.checkpoint_every;
-  if (a.val_every) c.val_every = a.val_every;
-  if (a.val_samples >= 0) c.val_samples = a.val_samples;
-  if (a.warmup >= 0) c.warmup = a.warmup;
-  if (a.lr > 0) c.lr = a.lr, c.min_lr = std::min(c.min_lr, a.lr);
-  if (a.seed >= 0) c.seed = uint64_t(a.seed);
-  if (a.threads) c.threads = a.threads;
-  if (a.no_bf16) c.bf16 = false;
-  if (a.no_augment) c.augment = false;
-  if (a.quiet) c.progress = false;
+  a.new_run_flags.apply(c);
+  a.run_flags.apply(c);
+  if (a.lr->count()) c.min_lr = std::min(c.min_lr, c.lr);  // the schedule never rises at the end
   return c;
 }
 
@@ -135,32 +152,34 @@ const bool train_registered = cli::add_command(
     "train", "Train a TreeMeshGPT model from a dataset (resumable; data-parallel via RANK/WORLD_SIZE)",
     [](CLI::App& sub) {
       auto a = std::make_shared<TrainArgs>();
+      ConfigFlags& run = a->run_flags;
+      ConfigFlags& fresh = a->new_run_flags;
       sub.add_option("--data", a->data, "dataset folder (treemesh dataset build)");
       sub.add_option("--files", a->files, "train on these mesh files instead of a dataset");
       sub.add_option("--preset", a->preset, "model preset: tiny, small, paper-7bit, paper-9bit");
       sub.add_option("--out", a->out, "run folder (config, log, plot, checkpoints)")->required();
       sub.add_option("--config", a->config, "JSON train config (flags override it; see docs/train.md)");
-      sub.add_option("--steps", a->steps, "optimizer steps in total (raise it with --resume to train longer)");
-      sub.add_option("--batch", a->batch, "samples per micro-batch per process");
-      sub.add_option("--accumulate", a->accumulate, "micro-batches per optimizer step");
-      sub.add_option("--lr", a->lr, "peak learning rate");
-      sub.add_option("--warmup", a->warmup, "linear warm-up steps");
-      sub.add_option("--max-faces", a->max_faces, "skip samples with more faces");
-      sub.add_option("--max-samples", a->max_samples, "use only the first N training samples");
-      sub.add_option("--checkpoint-every", a->checkpoint_every, "steps between checkpoints");
-      sub.add_option("--val-every", a->val_every, "steps between validation passes");
-      sub.add_option("--val-samples", a->val_samples, "validation samples per pass");
-      sub.add_option("--init-weights", a->init_weights,
-                     "start a new run from these weights (.tmw or .pt; same model config)");
-      sub.add_option("--seed", a->seed, "random seed (init, data order, augmentation)");
-      sub.add_option("--threads", a->threads, "LibTorch threads");
+      run.add(sub, "--steps", &TrainConfig::steps, "optimizer steps in total (raise it with --resume to train longer)");
+      fresh.add(sub, "--batch", &TrainConfig::batch, "samples per micro-batch per process");
+      fresh.add(sub, "--accumulate", &TrainConfig::accumulate, "micro-batches per optimizer step");
+      a->lr = fresh.add(sub, "--lr", &TrainConfig::lr, "peak learning rate");
+      fresh.add(sub, "--warmup", &TrainConfig::warmup, "linear warm-up steps");
+      fresh.add(sub, "--max-faces", &TrainConfig::max_faces, "skip samples with more faces");
+      fresh.add(sub, "--max-samples", &TrainConfig::max_samples, "use only the first N training samples");
+      fresh.add(sub, "--checkpoint-every", &TrainConfig::checkpoint_every, "steps between checkpoints");
+      fresh.add(sub, "--val-every", &TrainConfig::val_every, "steps between validation passes");
+      fresh.add(sub, "--val-samples", &TrainConfig::val_samples, "validation samples per pass");
+      fresh.add(sub, "--init-weights", &TrainConfig::init_weights,
+                "start a new run from these weights (.tmw or .pt; same model config)");
+      fresh.add(sub, "--seed", &TrainConfig::seed, "random seed (init, data order, augmentation)");
+      fresh.add(sub, "--threads", &TrainConfig::threads, "LibTorch threads");
       sub.add_flag("--resume", a->resume, "continue the run in --out from its latest checkpoint");
-      sub.add_flag("--no-bf16", a->no_bf16, "fp32 forward instead of bf16 autocast");
-      sub.add_flag("--no-augment", a->no_augment, "no augmentation (memorization)");
-      sub.add_flag("-q,--quiet", a->quiet, "no progress line");
+      fresh.add_off(sub, "--no-bf16", &TrainConfig::bf16, "fp32 forward instead of bf16 autocast");
+      fresh.add_off(sub, "--no-augment", &TrainConfig::augment, "no augmentation (memorization)");
+      run.add_off(sub, "-q,--quiet", &TrainConfig::progress, "no progress line");
       sub.add_option("--export", a->export_path,
                      "write the run's latest checkpoint as a .tmw weights file for `generate` and exit");
-      sub.add_option("--dtype", a->dtype, "--export precision: bf16 (half the size) or fp32");
+      sub.add_option("--dtype", a->dtype, "--export precision: bf16 (half the size) or fp32")->capture_default_str();
       return [a] {
         if (!a->export_path.empty()) {
           const TrainConfig cfg = read_run_config(a->out);
@@ -173,7 +192,7 @@ const bool train_registered = cli::add_command(
           extra["step"] = step;
           extra["preset"] = cfg.preset;
           export_weights(*model, a->export_path, a->dtype, extra.dump());
-          fmt::print(stderr, "train: exported {} (step {}) -> {}\n", ck, step, a->export_path);
+          fmt::print("train: exported {} (step {}) -> {}\n", ck, step, a->export_path);
           return 0;
         }
         ensure_passive_openmp();
@@ -181,8 +200,7 @@ const bool train_registered = cli::add_command(
         TrainConfig cfg;
         if (a->resume && fs::exists(fs::path(a->out) / "config.json")) {
           cfg = read_run_config(a->out);
-          if (a->steps) cfg.steps = a->steps;  // training longer is the one change a resume takes
-          if (a->quiet) cfg.progress = false;
+          a->run_flags.apply(cfg);  // training longer is the one change a resume takes
         } else {
           cfg = effective_config(*a);
         }
@@ -198,7 +216,7 @@ const bool train_registered = cli::add_command(
         TrainResult r = train_model(cfg, data.data, a->out, a->resume, group.get(), hooks);
         if (lead) {
           const auto& last = r.steps.empty() ? StepRecord{} : r.steps.back();
-          fmt::print(stderr, "train: {} at step {}/{}{}; checkpoint {}\n",
+          fmt::print("train: {} at step {}/{}{}; checkpoint {}\n",
                      r.finished ? "finished" : r.converged ? "converged" : "stopped", r.step,
                      cfg.steps, r.steps.empty() ? "" : fmt::format(", last loss {:.4f}", last.loss), r.checkpoint);
         }

@@ -42,11 +42,16 @@ TEST(Cli, TokenizeDetokenizeRoundTripThroughBothFormats) {
     const std::string seq = dir + "/nut" + ext, mesh = dir + "/nut" + std::string(ext) + ".obj";
     ASSERT_EQ(test::run(test::cli() + " tokenize -q " + nut() + " -o " + seq), 0);
     ASSERT_EQ(test::run(test::cli() + " detokenize " + seq + " -o " + mesh), 0);
-    // The decoded mesh, quantized again, has the same faces as the tokenized one.
+    // The decoded mesh, quantized again, has the same faces as the tokenized one: the same
+    // corner positions with the same winding (the mesh file may number them differently).
     SequenceFile s = read_sequence_file(seq);
     EXPECT_EQ(s.traversal.size(), 1358);
     Mesh back = read_mesh(mesh);
     EXPECT_EQ(back.F.size(), 678u);
+    std::vector<IVec3> grid(back.V.size());
+    for (size_t i = 0; i < back.V.size(); ++i)
+      for (int k = 0; k < 3; ++k) grid[i][k] = quantize_coord(back.V[i][k], s.mesh.bits);
+    EXPECT_TRUE(test::position_faces(grid, back.F) == test::position_faces(s.mesh.V, s.mesh.F)) << ext;
   }
   // JSON and binary hold the same content.
   SequenceFile a = read_sequence_file(dir + "/nut.json"), b = read_sequence_file(dir + "/nut.tmsq");

@@ -88,7 +88,7 @@ TEST_F(DatasetBuild, SplitsLicencesAndSamplesLoad) {
   Dataset d = Dataset::open(dir_->string());
   ASSERT_EQ(d.size(), 8);
   EXPECT_EQ(d.bits(), 7);
-  std::map<std::string, std::string> split_of_family;
+  std::map<std::string, std::string> split_of_family, licence;
   for (auto& s : d.samples()) {
     SCOPED_TRACE(s.path);
     const bool from_eval = s.path.find("evalpack/") == 0;
@@ -96,9 +96,7 @@ TEST_F(DatasetBuild, SplitsLicencesAndSamplesLoad) {
     EXPECT_TRUE(s.split == "train" || s.split == "val" || s.split == "eval");
     auto [it, inserted] = split_of_family.emplace(s.family, s.split);
     EXPECT_EQ(it->second, s.split) << "family in two splits";
-    if (name_of(s.path) == "ring.pmd") EXPECT_EQ(s.license, "CC-BY-SA-3.0");  // per-file stanza
-    if (name_of(s.path) == "ball.obj") EXPECT_EQ(s.license, "CC0-1.0");
-    if (name_of(s.path) == "lamp.obj") EXPECT_EQ(s.license, "LGPL-3");
+    licence[name_of(s.path)] = s.license;
     SampleMeshes m = d.load(s.index);
     EXPECT_EQ(int64_t(m.quant.F.size()), s.faces);
     EXPECT_EQ(int64_t(m.quant.V.size()), s.vertices);
@@ -111,6 +109,13 @@ TEST_F(DatasetBuild, SplitsLicencesAndSamplesLoad) {
     for (size_t v = 0; v < f.V.size(); ++v)
       for (int k = 0; k < 3; ++k) ASSERT_EQ(quantize_coord(f.V[v][k], 7), m.quant.V[v][k]);
   }
+  // Every kept sample with the licence of its package's copyright file: gamepack's "Files: *"
+  // stanza, its per-file "models/props/*" stanza, and evalpack's.
+  const std::map<std::string, std::string> want_licence = {
+      {"ball.obj", "CC0-1.0"},   {"donut.spm", "CC0-1.0"},        {"rock_a.g3d", "CC0-1.0"},
+      {"rock_c.obj", "CC0-1.0"}, {"twisted_ring.obj", "CC0-1.0"}, {"ring.pmd", "CC-BY-SA-3.0"},
+      {"lamp.obj", "LGPL-3"},    {"stool.obj", "LGPL-3"}};
+  EXPECT_EQ(licence, want_licence);
   EXPECT_EQ(d.split("eval").size(), 2u);
   EXPECT_FALSE(d.split("train").empty());
   EXPECT_FALSE(d.split("val").empty());

@@ -3,10 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 
+#include "test_util.hpp"
 #include "treemesh/data/game_formats.hpp"
 #include "treemesh/error.hpp"
 
@@ -29,12 +33,13 @@ struct RealFile {
   Parser parse;
   size_t vertices, faces;
   Vec3 first_vertex_zup;  // the file's first position after the axis change
+  const char* face_block;  // what the readers call the block of corner indices
 };
 // Expected values from an independent Python parser (see fixtures/dataset/real/README.md).
 const RealFile kReal[] = {
-    {"0ad_kart_s_wall_s.pmd", parse_pmd, 119, 58, {-2.4750590, 0.6807489, 6.5998831}},
-    {"megaglest_stone3.g3d", parse_g3d, 133, 150, {-0.2702210, 0.2061170, -0.6450711}},
-    {"stk_tire.spm", parse_spm, 220, 316, {0.1163445, 0.3580726, 0.7200152}},
+    {"0ad_kart_s_wall_s.pmd", parse_pmd, 119, 58, {-2.4750590, 0.6807489, 6.5998831}, "face block"},
+    {"megaglest_stone3.g3d", parse_g3d, 133, 150, {-0.2702210, 0.2061170, -0.6450711}, "index block"},
+    {"stk_tire.spm", parse_spm, 220, 316, {0.1163445, 0.3580726, 0.7200152}, "index block"},
 };
 
 TEST(GameFormats, RealFilesParseWithExpectedCounts) {
@@ -58,24 +63,69 @@ TEST(GameFormats, OtherExtensionsAreNotOurs) {
   EXPECT_THROW(read_game_mesh("/nonexistent/x.pmd", m), Error);
 }
 
-// Every strict prefix of a real file must give an Error naming the offset, never a crash.
+// Where a PMD file's face block ends, from its header (layout in pmd_format.cpp), without the
+// reader under test. [O(1)]
+size_t pmd_face_block_end(const std::string& b) {
+  auto u32 = [&](size_t at) {
+    uint32_t v;
+    std::memcpy(&v, b.data() + at, 4);
+    return v;
+  };
+  const uint32_t version = u32(4), vertices = u32(12), uv_sets = version >= 4 ? u32(16) : 1;
+  const size_t faces_at = 16 + (version >= 4 ? 4 : 0) + size_t(vertices) * (24 + 8 * uv_sets + 4 + 16);
+  return faces_at + 4 + 6 * size_t(u32(faces_at));
+}
+
+// Parses `bytes` (expected to be cut short) and checks the Error: "cut offset N: ..." with N
+// inside the input. Returns the truncated block it names ("" for another error).
+std::string truncation_error(Parser parse, std::string_view bytes) {
+  // At the end of a readable page, so that a read past the end faults instead of reading on.
+  test::GuardedBytes guarded(bytes);
+  try {
+    parse(guarded.view(), "cut");
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.rfind("cut offset ", 0), 0u) << msg;
+    EXPECT_LE(std::strtoull(msg.c_str() + 11, nullptr, 10), bytes.size()) << msg;
+    const size_t t = msg.find("truncated ");
+    return t == std::string::npos ? "" : msg.substr(t + 10, msg.find(" (", t) - t - 10);
+  }
+  ADD_FAILURE() << "prefix of " << bytes.size() << " bytes parsed";
+  return "";
+}
+
+// Every strict prefix of a real file must give an Error naming an offset inside it, never a
+// crash or a read past its end. A PMD header states the data size, which alone catches every
+// prefix; so PMD prefixes are also tried with that field set to what is left, which makes the
+// vertex and face readers meet the cut.
 TEST(GameFormats, EveryTruncatedCopyIsAnError) {
   for (const auto& f : kReal) {
     SCOPED_TRACE(f.name);
     const std::string bytes = slurp(fixture(f.name));
     ASSERT_GT(bytes.size(), 1000u);
-    int truncated_messages = 0;
+    const bool pmd = f.parse == Parser(parse_pmd);
+    const size_t face_end = pmd ? pmd_face_block_end(bytes) : 0;
+    if (pmd) ASSERT_LE(face_end, bytes.size());
+    int truncated = 0, cuts = 0;
+    std::set<std::string> blocks;
     for (size_t n = 0; n < bytes.size(); ++n) {
-      try {
-        f.parse(std::string_view(bytes).substr(0, n), "cut");
-        ADD_FAILURE() << "prefix of " << n << " bytes parsed";
-      } catch (const Error& e) {
-        const std::string msg = e.what();
-        EXPECT_EQ(msg.rfind("cut offset ", 0), 0u) << msg;
-        truncated_messages += msg.find("truncated") != std::string::npos;
+      std::vector<std::string> variants = {bytes.substr(0, n)};
+      if (pmd && n >= 12 && n < face_end) {
+        std::string patched = variants[0];
+        const uint32_t left = uint32_t(n - 12);
+        std::memcpy(patched.data() + 8, &left, 4);
+        variants.push_back(patched);
+      }
+      for (const auto& v : variants) {
+        const std::string block = truncation_error(f.parse, v);
+        ++cuts;
+        truncated += !block.empty();
+        if (!block.empty()) blocks.insert(block);
       }
     }
-    EXPECT_GT(truncated_messages, int(bytes.size() * 9 / 10));
+    EXPECT_GT(truncated, cuts * 9 / 10);
+    EXPECT_TRUE(blocks.count("vertex block")) << "no prefix ended in the vertex block";
+    EXPECT_TRUE(blocks.count(f.face_block)) << "no prefix ended in the " << f.face_block;
   }
 }
 

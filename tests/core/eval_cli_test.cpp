@@ -13,13 +13,7 @@
 namespace fs = std::filesystem;
 
 namespace {
-int run(const std::string& cmd, std::string* out) {
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
-  return WEXITSTATUS(pclose(p));
-}
+using treemesh::test::run;
 const std::string kNut = treemesh::test::shared_dir() + "/meshes/objaverse_nut.obj";
 }  // namespace
 

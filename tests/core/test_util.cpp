@@ -1,10 +1,15 @@
 #include "test_util.hpp"
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <random>
+#include <stdexcept>
 
 namespace treemesh::test {
 
@@ -27,5 +32,21 @@ std::string temp_dir() {
   std::filesystem::create_directories(p);
   return p.string();
 }
+
+GuardedBytes::GuardedBytes(std::string_view bytes) : size_(bytes.size()) {
+  const size_t page = size_t(::sysconf(_SC_PAGESIZE));
+  const size_t data_pages = (bytes.size() + page - 1) / page;
+  map_size_ = (data_pages + 1) * page;
+  void* p = ::mmap(nullptr, map_size_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) throw std::runtime_error("GuardedBytes: mmap failed");
+  map_ = static_cast<char*>(p);
+  char* guard = map_ + data_pages * page;
+  if (::mprotect(guard, page, PROT_NONE) != 0) throw std::runtime_error("GuardedBytes: mprotect failed");
+  char* start = guard - bytes.size();
+  if (!bytes.empty()) std::memcpy(start, bytes.data(), bytes.size());
+  data_ = start;
+}
+
+GuardedBytes::~GuardedBytes() { ::munmap(map_, map_size_); }
 
 }  // namespace treemesh::test

@@ -1,6 +1,11 @@
 #pragma once
-// Helpers shared by the core tests: paths to shared data and generated meshes.
+// Helpers shared by the tests (core, and header-only parts used by tests/torch too): paths to
+// shared data and fixtures, face sets that ignore order, guarded byte buffers.
+#include <array>
+#include <set>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "treemesh/mesh/mesh.hpp"
 #include "treemesh/mesh/primitives.hpp"
@@ -11,8 +16,51 @@ inline std::string shared_dir() { return TREEMESH_SHARED_DIR; }
 inline std::string fixtures_dir() { return TREEMESH_TEST_DATA; }
 inline std::string cli() { return TREEMESH_CLI; }
 
+// The three real game meshes of fixtures/dataset/real (PMD, G3D, SPM from Debian packages).
+inline std::vector<std::string> real_game_meshes() {
+  const std::string d = fixtures_dir() + "/dataset/real/";
+  return {d + "0ad_kart_s_wall_s.pmd", d + "megaglest_stone3.g3d", d + "stk_tire.spm"};
+}
+
+// A face as its three corner positions, rotated so that the smallest corner comes first (the
+// cyclic order, i.e. the winding, is kept). [O(1)]
+using PositionFace = std::array<IVec3, 3>;
+inline PositionFace position_face(const std::vector<IVec3>& V, const Face& f) {
+  PositionFace p{V[f[0]], V[f[1]], V[f[2]]};
+  int m = 0;
+  for (int i = 1; i < 3; ++i)
+    if (p[i] < p[m]) m = i;
+  return {p[m], p[(m + 1) % 3], p[(m + 2) % 3]};
+}
+// V  #V grid positions, F  #F by 3 indices into V: the faces as positions, so that two meshes
+// compare equal when they have the same faces with the same winding, whatever the order of
+// faces and vertices. [O(F log F)]
+inline std::multiset<PositionFace> position_faces(const std::vector<IVec3>& V, const std::vector<Face>& F) {
+  std::multiset<PositionFace> s;
+  for (auto& f : F) s.insert(position_face(V, f));
+  return s;
+}
+
 // Runs a shell command, returns exit status; stdout+stderr go to *output.
 int run(const std::string& cmd, std::string* output = nullptr);
 std::string temp_dir();  // fresh per call
+
+// A copy of some bytes placed so that they end exactly where an unreadable page begins:
+// reading one byte past the end faults at once, with or without a sanitizer (an exact-size
+// heap buffer is caught only under ASan). [O(size)]
+class GuardedBytes {
+ public:
+  explicit GuardedBytes(std::string_view bytes);
+  ~GuardedBytes();
+  GuardedBytes(const GuardedBytes&) = delete;
+  GuardedBytes& operator=(const GuardedBytes&) = delete;
+  std::string_view view() const { return {data_, size_}; }
+
+ private:
+  char* map_ = nullptr;
+  size_t map_size_ = 0;
+  const char* data_ = nullptr;
+  size_t size_ = 0;
+};
 
 }  // namespace treemesh::test

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "core/test_util.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
@@ -25,15 +26,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> fixture_meshes() {
-  const std::string d = std::string(TREEMESH_TEST_DATA) + "/dataset/real/";
-  return {d + "0ad_kart_s_wall_s.pmd", d + "megaglest_stone3.g3d", d + "stk_tire.spm"};
-}
-
 // A very small model on real meshes, with augmentation and noise on (the real data path).
 TrainConfig small_config() {
   TrainConfig c;
-  c.files = fixture_meshes();
+  c.files = test::real_game_meshes();
   c.model = model_preset("tiny");
   c.model.width = 64, c.model.depth = 2, c.model.heads = 2, c.model.head_dim = 32;
   c.model.point_width = 32, c.model.latent_queries = 32, c.model.latent_dim = 16, c.model.input_points = 256;

@@ -3,8 +3,6 @@
 // exactly that mesh's faces. This ties together the tokenizer, the training forward, the
 // trainer, generation and detokenization: any disagreement between them fails here.
 #include <filesystem>
-#include <map>
-#include <set>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -16,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/test_util.hpp"
 #include "treemesh/data/training_sample.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/model/model_weights.hpp"
@@ -29,31 +28,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> fixture_meshes() {
-  const std::string d = std::string(TREEMESH_TEST_DATA) + "/dataset/real/";
-  return {d + "0ad_kart_s_wall_s.pmd", d + "megaglest_stone3.g3d", d + "stk_tire.spm"};
-}
-
-// A face as its three corner positions, rotated so the smallest corner comes first (the
-// cyclic order, i.e. the winding, is kept). [O(1)]
-using PosFace = std::array<IVec3, 3>;
-PosFace canonical(const std::vector<IVec3>& V, const Face& f) {
-  PosFace p{V[f[0]], V[f[1]], V[f[2]]};
-  int m = 0;
-  for (int i = 1; i < 3; ++i)
-    if (p[i] < p[m]) m = i;
-  return {p[m], p[(m + 1) % 3], p[(m + 2) % 3]};
-}
-
-std::multiset<PosFace> face_set(const std::vector<IVec3>& V, const std::vector<Face>& F) {
-  std::multiset<PosFace> s;
-  for (auto& f : F) s.insert(canonical(V, f));
-  return s;
-}
-
 TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
   TrainConfig c;
-  c.files = fixture_meshes();
+  c.files = test::real_game_meshes();
   c.preset = "tiny";  // with the "model" fields below overriding it
   c.model = model_preset("tiny");
   c.model.width = 128, c.model.depth = 3, c.model.heads = 2, c.model.head_dim = 64;
@@ -111,7 +88,7 @@ TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
     go.max_steps = s.sequence.size() + 64;
     GenerateResult g = generate_mesh(*model, pts, go);
     EXPECT_EQ(g.stop_reason, "eos") << source->name(i);
-    EXPECT_EQ(face_set(g.mesh.V, g.mesh.F), face_set(s.vertices, truth_faces))
+    EXPECT_EQ(test::position_faces(g.mesh.V, g.mesh.F), test::position_faces(s.vertices, truth_faces))
         << source->name(i) << ": generated " << g.mesh.F.size() << " faces, mesh has " << truth_faces.size();
   }
   fs::remove_all(out);
