@@ -1,15 +1,61 @@
 // treemesh bench tokenize MESH... : encode and decode speed in faces per second.
+// The Google Benchmark program for the same code is bench/tokenizer_bench.cpp.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <chrono>
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
-#include "treemesh/token/tokenizer_bench.hpp"
+#include "treemesh/mesh/quantize.hpp"
+#include "treemesh/token/tree_sequence.hpp"
 
 namespace {
 
 using namespace treemesh;
+
+struct TokenizerTiming {
+  int64_t faces = 0;
+  double prepare_s = 0;  // normalize + quantize + clean + sort (median)
+  double encode_s = 0;   // encode_traversal + decoder sequence (median)
+  double decode_s = 0;   // decode_sequence (median)
+};
+
+// Median wall time of `repeats` runs of f. [O(repeats)]
+template <typename F>
+double median_seconds(int repeats, F&& f) {
+  std::vector<double> t;
+  for (int i = 0; i < std::max(1, repeats); ++i) {
+    auto t0 = std::chrono::steady_clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+// Times the tokenizer on `m` (file reading excluded): median of `repeats` runs each.
+// Throws Error if the mesh is not tokenizable at `bits`. [O(repeats F log F)]
+TokenizerTiming time_tokenizer(const std::string& name, const Mesh& m, int bits, int repeats) {
+  TokenizerTiming r;
+  QuantMesh q;
+  r.prepare_s = median_seconds(repeats, [&] {
+    Mesh n = m;
+    normalize(n, NormalizeMode::Training);
+    q = quantize_and_clean(n, bits);
+  });
+  r.faces = static_cast<int64_t>(q.F.size());
+  DecoderSequence s;
+  r.encode_s = median_seconds(repeats, [&] { s = to_decoder_sequence(encode_traversal(q)); });
+  int64_t decoded = 0;
+  r.decode_s = median_seconds(repeats, [&] {
+    decoded = static_cast<int64_t>(decode_sequence(s, static_cast<int32_t>(q.V.size())).faces.size());
+  });
+  if (decoded != r.faces) fail("{}: decoding gave {} faces, expected {}", name, decoded, r.faces);
+  return r;
+}
 
 const bool registered = cli::add_command(
     "bench tokenize", "Tokenizer encode/decode speed on meshes (file reading excluded)", [](CLI::App& sub) {

@@ -8,3 +8,8 @@ foreach(src ${BENCH_SOURCES})
     target_link_libraries(${name} PRIVATE ${TCMALLOC_LIB})
   endif()
 endforeach()
+# Generated test shapes (tori of a given face count) live with the tests.
+if(TARGET tokenizer_bench)
+  target_sources(tokenizer_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/core/primitives.cpp)
+  target_include_directories(tokenizer_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/core)
+endif()

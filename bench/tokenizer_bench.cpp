@@ -3,7 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include "treemesh/mesh/io.hpp"
-#include "treemesh/mesh/primitives.hpp"
+#include "primitives.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 

@@ -13,7 +13,7 @@
 #include <unordered_map>
 
 #include "build_map.hpp"
-#include "treemesh/data/byte_reader.hpp"
+#include "treemesh/util/byte_reader.hpp"
 #include "treemesh/data/dataset.hpp"
 #include "treemesh/data/progress.hpp"
 #include "treemesh/error.hpp"

@@ -14,10 +14,10 @@
 #include "treemesh/data/debian_copyright.hpp"
 #include "treemesh/data/family.hpp"
 #include "treemesh/data/fetch.hpp"
-#include "treemesh/data/game_formats.hpp"
 #include "treemesh/data/orient.hpp"
 #include "treemesh/data/silhouette.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/mesh/halfedge.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/quantize.hpp"
@@ -28,16 +28,10 @@ namespace fs = std::filesystem;
 namespace treemesh::detail {
 namespace {
 
-const std::set<std::string> kMeshExtensions = {"pmd", "spm", "g3d", "obj", "ply", "stl", "off",
-                                               "glb", "gltf", "fbx", "dae", "3ds", "b3d", "x"};
-// assimp formats whose convention is Y up
-const std::set<std::string> kYUpExtensions = {"obj", "glb", "gltf", "fbx", "dae", "b3d", "x"};
-
-std::string extension_of(const std::string& p) {
-  std::string e = fs::path(p).extension().string();
-  if (!e.empty()) e = e.substr(1);
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
-  return e;
+// Files the build collects from folders: formats of the table that store surfaces.
+bool is_surface_file(const std::string& path) {
+  const MeshFormat* f = format_of(path);
+  return f && f->surfaces;
 }
 
 // What a fetched package folder says about itself (fetch.hpp), cached per folder.
@@ -134,7 +128,7 @@ std::vector<InputFile> collect_inputs(const std::vector<std::string>& inputs) {
       for (auto it = fs::recursive_directory_iterator(root, fs::directory_options::skip_permission_denied);
            it != fs::recursive_directory_iterator(); ++it) {
         std::error_code ec;
-        if (it->is_regular_file(ec) && kMeshExtensions.count(extension_of(it->path().string())))
+        if (it->is_regular_file(ec) && is_surface_file(it->path().string()))
           files.push_back(it->path());
       }
     }
@@ -191,11 +185,12 @@ MapResult map_file(const InputFile& f, const BuildOptions& opt) {
             {"preference", fam.preference}};
 
   Mesh m;
-  const std::string ext = extension_of(f.path);
   try {
-    if (!read_game_mesh(f.path, m)) {
-      m = read_mesh(f.path);
-      const bool y_up = opt.up == "y" || (opt.up == "auto" && kYUpExtensions.count(ext));
+    m = read_mesh(f.path);
+    // --up names the axes of assimp-read files; our readers return Z up already.
+    const MeshFormat* fmt = format_of(f.path);
+    if (!fmt || !fmt->read_mesh) {
+      const bool y_up = opt.up == "y" || (opt.up == "auto" && fmt && fmt->up == UpAxis::Y);
       if (y_up)
         for (auto& v : m.V) v = {v[0], -v[2], v[1]};  // rotation: winding unchanged
     }

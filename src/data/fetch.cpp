@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "treemesh/data/debian_copyright.hpp"
-#include "treemesh/data/subprocess.hpp"
+#include "treemesh/util/subprocess.hpp"
 #include "treemesh/error.hpp"
 
 namespace fs = std::filesystem;

@@ -9,7 +9,7 @@
 #include <cmath>
 #include <map>
 
-#include "treemesh/data/byte_reader.hpp"
+#include "treemesh/util/byte_reader.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/quantize.hpp"
 

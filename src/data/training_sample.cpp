@@ -1,7 +1,6 @@
 // On-the-fly preparation of training samples.
 #include "treemesh/data/training_sample.hpp"
 
-#include "treemesh/data/game_formats.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/quantize.hpp"
@@ -26,11 +25,7 @@ namespace {
 class FileSource final : public MeshSource {
  public:
   explicit FileSource(const std::vector<std::string>& paths) : paths_(paths) {
-    for (auto& p : paths) {
-      Mesh m;
-      if (!read_game_mesh(p, m)) m = read_mesh(p);
-      meshes_.push_back(std::move(m));
-    }
+    for (auto& p : paths) meshes_.push_back(read_mesh(p));
   }
   int64_t size() const override { return int64_t(meshes_.size()); }
   Mesh load(int64_t i) const override { return meshes_.at(size_t(i)); }

@@ -1,4 +1,5 @@
-// Mesh reading through assimp: every mesh of the scene, node transforms applied, polygons
+// Mesh reading: formats with a reader of our own (format_table.hpp) go to it; everything
+// else through assimp: every mesh of the scene, node transforms applied, polygons
 // triangulated, vertices that share an exact position welded (assimp splits them by normal
 // and UV; the tokenizer only cares about positions).
 #include <sys/stat.h>
@@ -12,7 +13,7 @@
 #include <fstream>
 #include <unordered_map>
 
-#include "treemesh/data/game_formats.hpp"
+#include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 
@@ -108,13 +109,14 @@ Mesh read_mesh(const std::string& path) {
   if (::stat(path.c_str(), &st) != 0) fail("{}: cannot open: {}", path, std::strerror(errno));
   if (S_ISDIR(st.st_mode)) fail("{}: is a directory, not a mesh file", path);
   if (st.st_size == 0) fail("{}: empty file", path);
-  {
-    Mesh game;  // 0 A.D. .pmd, SuperTuxKart .spm, MegaGlest .g3d: our own readers
-    if (read_game_mesh(path, game)) {
-      if (game.F.empty()) fail("{}: no triangles", path);
-      validate(game);
-      return game;
-    }
+  if (const MeshFormat* f = format_of(path); f && f->read_mesh) {
+    Mesh m = f->read_mesh(read_file(path), path);
+    if (m.F.empty()) fail("{}: no triangles", path);
+    for (size_t i = 0; i < m.V.size(); ++i)
+      for (double c : m.V[i])
+        if (!std::isfinite(c)) fail("{}: vertex {} is not finite", path, i);
+    validate(m);
+    return m;
   }
   check_declared_counts(path, static_cast<uint64_t>(st.st_size));
 

@@ -3,14 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <fstream>
 #include <random>
-#include <sstream>
 
 #include <meshoptimizer.h>
 
 #include "treemesh/error.hpp"
+#include "treemesh/mesh/formats/point_cloud.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/mesh/sampling.hpp"
@@ -58,137 +56,7 @@ std::vector<Point3f> fps_subset(const std::vector<Point3f>& pts, int64_t n) {
   return out;
 }
 
-std::string lower_ext(const std::string& path) {
-  auto dot = path.find_last_of('.');
-  std::string e = dot == std::string::npos ? "" : path.substr(dot + 1);
-  for (auto& ch : e) ch = char(std::tolower(static_cast<unsigned char>(ch)));
-  return e;
-}
-
-struct PlyHeader {
-  bool binary = false;
-  int64_t vertices = 0, faces = 0;
-  std::vector<std::pair<std::string, std::string>> vertex_props;  // (type, name)
-  size_t data_offset = 0;
-  bool vertex_first = true;
-};
-
-PlyHeader parse_ply_header(const std::string& bytes, const std::string& path) {
-  PlyHeader h;
-  auto end = bytes.find("end_header");
-  if (bytes.rfind("ply", 0) != 0 || end == std::string::npos) fail("{}: not a PLY file", path);
-  auto nl = bytes.find('\n', end);
-  if (nl == std::string::npos) fail("{}: PLY header ends without a newline", path);
-  h.data_offset = nl + 1;
-  std::istringstream in(bytes.substr(0, end));
-  std::string line, current;
-  bool seen_element = false;
-  while (std::getline(in, line)) {
-    std::istringstream ls(line);
-    std::string w;
-    ls >> w;
-    if (w == "format") {
-      std::string f;
-      ls >> f;
-      if (f == "binary_little_endian") h.binary = true;
-      else if (f != "ascii") fail("{}: PLY format {} is not supported", path, f);
-    } else if (w == "element") {
-      int64_t n = 0;
-      ls >> current >> n;
-      if (current == "vertex") {
-        h.vertices = n;
-        if (seen_element) h.vertex_first = false;
-      } else if (current == "face") {
-        h.faces = n;
-      }
-      seen_element = true;
-    } else if (w == "property" && current == "vertex") {
-      std::string type, name;
-      ls >> type >> name;
-      if (type == "list") fail("{}: list property in the vertex element", path);
-      h.vertex_props.emplace_back(type, name);
-    }
-  }
-  return h;
-}
-
-int ply_type_size(const std::string& t) {
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
-  if (t == "double" || t == "float64") return 8;
-  return 0;
-}
-
 }  // namespace
-
-bool is_point_cloud_file(const std::string& path) {
-  auto e = lower_ext(path);
-  if (e == "xyz") return true;
-  if (e != "ply") return false;
-  auto bytes = read_file(path);
-  return parse_ply_header(bytes, path).faces == 0;
-}
-
-std::vector<Point3f> read_point_cloud(const std::string& path) {
-  auto bytes = read_file(path);
-  std::vector<Point3f> pts;
-  if (lower_ext(path) == "xyz") {
-    std::istringstream in(bytes);
-    std::string line;
-    int64_t lineno = 0;
-    while (std::getline(in, line)) {
-      ++lineno;
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream ls(line);
-      double x, y, z;
-      if (!(ls >> x >> y >> z)) fail("{}: line {}: expected three numbers", path, lineno);
-      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) fail("{}: line {}: not finite", path, lineno);
-      pts.push_back({float(x), float(y), float(z)});
-    }
-  } else {
-    PlyHeader h = parse_ply_header(bytes, path);
-    if (!h.vertex_first) fail("{}: the vertex element must come first", path);
-    int xi = -1, yi = -1, zi = -1;
-    for (size_t i = 0; i < h.vertex_props.size(); ++i) {
-      auto& n = h.vertex_props[i].second;
-      if (n == "x") xi = int(i);
-      if (n == "y") yi = int(i);
-      if (n == "z") zi = int(i);
-      if (ply_type_size(h.vertex_props[i].first) == 0) fail("{}: unknown PLY type {}", path, h.vertex_props[i].first);
-    }
-    if (xi < 0 || yi < 0 || zi < 0) fail("{}: PLY vertices lack x, y or z", path);
-    if (h.binary) {
-      size_t stride = 0;
-      std::vector<size_t> off;
-      for (auto& [t, n] : h.vertex_props) off.push_back(stride), stride += size_t(ply_type_size(t));
-      if (h.vertices < 0 || (bytes.size() - h.data_offset) / stride < size_t(h.vertices))
-        fail("{}: PLY data holds fewer than {} vertices", path, h.vertices);
-      auto read = [&](size_t at, const std::string& t) -> double {
-        if (t == "float" || t == "float32") { float f; std::memcpy(&f, &bytes[at], 4); return f; }
-        if (t == "double" || t == "float64") { double d; std::memcpy(&d, &bytes[at], 8); return d; }
-        fail("{}: x/y/z must be float or double, got {}", path, t);
-      };
-      for (int64_t v = 0; v < h.vertices; ++v) {
-        size_t base = h.data_offset + size_t(v) * stride;
-        Point3f p{float(read(base + off[xi], h.vertex_props[xi].first)), float(read(base + off[yi], h.vertex_props[yi].first)),
-                  float(read(base + off[zi], h.vertex_props[zi].first))};
-        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) fail("{}: vertex {} is not finite", path, v);
-        pts.push_back(p);
-      }
-    } else {
-      std::istringstream in(bytes.substr(h.data_offset));
-      for (int64_t v = 0; v < h.vertices; ++v) {
-        std::vector<double> vals(h.vertex_props.size());
-        for (auto& x : vals)
-          if (!(in >> x)) fail("{}: PLY vertex {}: expected {} numbers", path, v, vals.size());
-        pts.push_back({float(vals[xi]), float(vals[yi]), float(vals[zi])});
-      }
-    }
-  }
-  if (pts.empty()) fail("{}: no points", path);
-  return pts;
-}
 
 void normalize_points_for_inference(std::vector<Point3f>& pts) {
   if (pts.empty()) return;

@@ -3,7 +3,7 @@
 #include <string>
 
 #include "treemesh/mesh/mesh.hpp"
-#include "treemesh/mesh/primitives.hpp"
+#include "primitives.hpp"
 
 namespace treemesh::test {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Reading meshes (everything assimp reads, plus the game formats of data/) and writing
+// Reading meshes (everything assimp reads, plus the formats of mesh/formats/) and writing
 // OBJ, PLY and GLB. Writers are atomic: they write PATH.tmp-XXXX and rename it over PATH.
 #include <string>
 
@@ -9,8 +9,9 @@ namespace treemesh {
 
 // Reads every mesh of the scene in `path`, applies node transforms, triangulates polygons,
 // and merges them into one Mesh; vertices with exactly the same position are welded (grid
-// welding is clean_and_sort's). .pmd / .spm / .g3d go to the game readers (data/), which
-// convert to Z up; assimp formats keep their file's axes, as the reference does.
+// welding is clean_and_sort's). Formats with a reader of our own in the format table
+// (mesh/formats/format_table.hpp: .pmd, .spm, .g3d) go to it and come back Z up; assimp
+// formats keep their file's axes, as the reference does.
 // Throws Error: "PATH: cannot read: REASON", "PATH: no triangles", "PATH: vertex 12 is NaN".
 // [O(file size)]
 Mesh read_mesh(const std::string& path);

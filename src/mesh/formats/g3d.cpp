@@ -10,8 +10,8 @@
 #include <bit>
 
 #include "treemesh/util/bytes.hpp"
-#include "treemesh/data/byte_reader.hpp"
-#include "treemesh/data/game_formats.hpp"
+#include "treemesh/util/byte_reader.hpp"
+#include "treemesh/mesh/formats/game_formats.hpp"
 
 namespace treemesh {
 namespace {

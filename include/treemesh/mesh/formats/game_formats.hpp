@@ -8,7 +8,8 @@
 // are bounds-checked: truncated or hostile bytes end in one treemesh::Error such as
 // "FILE offset 812: truncated vertex block (needs 3200 bytes, 17 left)"; never a crash.
 // Format details and the axis conventions (checked against stored normals of the Debian
-// packages) are in docs/dataset.md.
+// packages) are in docs/dataset.md. read_mesh (mesh/io.hpp) reaches them through the format
+// table (formats/format_table.hpp).
 #include <string>
 #include <string_view>
 
@@ -20,15 +21,6 @@ namespace treemesh {
 Mesh parse_pmd(std::string_view bytes, const std::string& where);
 Mesh parse_spm(std::string_view bytes, const std::string& where);
 Mesh parse_g3d(std::string_view bytes, const std::string& where);
-
-// Which game format a path has, by its extension (case-insensitive): "pmd", "spm", "g3d",
-// or "" for any other file.
-std::string game_format_of(const std::string& path);
-
-// Reads `path` into `out` when its extension is .pmd, .spm or .g3d and returns true;
-// returns false (out untouched) for any other extension so the caller can fall back to
-// assimp. Throws Error for unreadable or malformed files. [O(file size)]
-bool read_game_mesh(const std::string& path, Mesh& out);
 
 // Writers for tests and fixtures: a mesh (Z up) in the same conventions the readers
 // undo, so parse_X(write_X(m)) == m up to float precision. [O(V + F)]

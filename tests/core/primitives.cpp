@@ -1,4 +1,4 @@
-#include "treemesh/mesh/primitives.hpp"
+#include "primitives.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -7,8 +7,11 @@
 #include <random>
 #include <sstream>
 
-#include "treemesh/data/game_formats.hpp"
+#include "exact_bytes.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/mesh/formats/format_table.hpp"
+#include "treemesh/mesh/formats/game_formats.hpp"
+#include "treemesh/mesh/io.hpp"
 
 namespace treemesh {
 namespace {
@@ -40,8 +43,10 @@ const RealFile kReal[] = {
 TEST(GameFormats, RealFilesParseWithExpectedCounts) {
   for (const auto& f : kReal) {
     SCOPED_TRACE(f.name);
-    Mesh m;
-    ASSERT_TRUE(read_game_mesh(fixture(f.name), m));
+    const MeshFormat* fmt = format_of(f.name);
+    ASSERT_NE(fmt, nullptr);
+    EXPECT_EQ(fmt->read_mesh, f.parse);  // the table sends the file to its reader
+    Mesh m = read_mesh(fixture(f.name));
     EXPECT_EQ(m.V.size(), f.vertices);
     EXPECT_EQ(m.F.size(), f.faces);
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(m.V[0][k], f.first_vertex_zup[k], 1e-6);
@@ -50,15 +55,12 @@ TEST(GameFormats, RealFilesParseWithExpectedCounts) {
   }
 }
 
-TEST(GameFormats, OtherExtensionsAreNotOurs) {
-  Mesh m;
-  EXPECT_FALSE(read_game_mesh("model.obj", m));
-  EXPECT_FALSE(read_game_mesh("dir.pmd/model.glb", m));
-  EXPECT_EQ(game_format_of("A/B.G3D"), "g3d");
-  EXPECT_THROW(read_game_mesh("/nonexistent/x.pmd", m), Error);
+TEST(GameFormats, MissingFileIsAnError) {
+  EXPECT_THROW(read_mesh("/nonexistent/x.pmd"), Error);
 }
 
-// Every strict prefix of a real file must give an Error naming the offset, never a crash.
+// Every strict prefix of a real file must give an Error naming the offset, never a crash;
+// each prefix is its own exact-size allocation, so an over-read is caught under ASan.
 TEST(GameFormats, EveryTruncatedCopyIsAnError) {
   for (const auto& f : kReal) {
     SCOPED_TRACE(f.name);
@@ -67,7 +69,8 @@ TEST(GameFormats, EveryTruncatedCopyIsAnError) {
     int truncated_messages = 0;
     for (size_t n = 0; n < bytes.size(); ++n) {
       try {
-        f.parse(std::string_view(bytes).substr(0, n), "cut");
+        const test::ExactBytes prefix(std::string_view(bytes).substr(0, n));
+        f.parse(prefix.view(), "cut");
         ADD_FAILURE() << "prefix of " << n << " bytes parsed";
       } catch (const Error& e) {
         const std::string msg = e.what();
@@ -119,7 +122,8 @@ TEST(GameFormats, FuzzLoopNeverCrashes) {
         for (size_t k = 4; k < b.size(); ++k) b[k] = char(rng());
       }
       try {
-        Mesh m = f.parse(b, "fuzz");
+        const test::ExactBytes exact(b);
+        Mesh m = f.parse(exact.view(), "fuzz");
         for (auto& face : m.F)
           for (int c : face) ASSERT_TRUE(c >= 0 && c < int(m.V.size()));
         ++parsed;

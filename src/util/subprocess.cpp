@@ -1,5 +1,5 @@
 // fork/exec helpers for the fetch step; no shell, so paths with spaces or quotes are safe.
-#include "treemesh/data/subprocess.hpp"
+#include "treemesh/util/subprocess.hpp"
 
 #include <fcntl.h>
 #include <sys/wait.h>

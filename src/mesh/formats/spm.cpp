@@ -11,8 +11,8 @@
 // Axes: Irrlicht's left-handed Y up. Z-up right-handed is (x, z, y) with the corner order
 // reversed (the stored normals of supertuxkart-data 1.4 agree with that in 99.8% of files).
 #include "treemesh/util/bytes.hpp"
-#include "treemesh/data/byte_reader.hpp"
-#include "treemesh/data/game_formats.hpp"
+#include "treemesh/util/byte_reader.hpp"
+#include "treemesh/mesh/formats/game_formats.hpp"
 
 namespace treemesh {
 namespace {

@@ -6,8 +6,8 @@
 // Axes: Y up and left-handed; Z-up right-handed is (x, z, y) with the corner order kept
 // (the stored normals of 0ad-data 0.0.26 agree with that in 99% of its 4,010 meshes).
 #include "treemesh/util/bytes.hpp"
-#include "treemesh/data/byte_reader.hpp"
-#include "treemesh/data/game_formats.hpp"
+#include "treemesh/util/byte_reader.hpp"
+#include "treemesh/mesh/formats/game_formats.hpp"
 
 namespace treemesh {
 
