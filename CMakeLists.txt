@@ -17,6 +17,8 @@ endif()
 option(TREEMESH_WITH_TORCH "Build the LibTorch model, generation and training" ON)
 option(TREEMESH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TREEMESH_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(TREEMESH_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TREEMESH_BUILD_FUZZ "Also build the libFuzzer programs of fuzz/ (needs clang)" OFF)
 
 find_package(assimp REQUIRED)
 find_package(meshoptimizer REQUIRED)
@@ -32,6 +34,21 @@ find_library(TCMALLOC_LIB NAMES tcmalloc_minimal libtcmalloc_minimal.so.4)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# Sanitizers (scripts/test-sanitize.sh): any report ends the process, so a test that
+# over-reads or overflows fails instead of printing a warning.
+if(TREEMESH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# libFuzzer programs: in a clang build the whole tree gets coverage instrumentation here; in
+# a GCC build fuzz/ configures a clang build of its own beside this one (if clang is found).
+set(TREEMESH_FUZZ_WITH_LIBFUZZER OFF)
+if(TREEMESH_BUILD_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(TREEMESH_FUZZ_WITH_LIBFUZZER ON)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=fuzzer-no-link,address,undefined)
+endif()
+
 add_subdirectory(src)
 add_subdirectory(apps)
 
@@ -40,6 +57,7 @@ if(TREEMESH_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+add_subdirectory(fuzz)
 if(TREEMESH_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

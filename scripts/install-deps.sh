@@ -9,6 +9,8 @@ PKGS=(
   libtorch-dev libopenblas0-openmp libtcmalloc-minimal4 libgoogle-perftools-dev
   libqhull-dev libopen3d-dev chromium unzip libgloo-dev
   assimp-testmodels
+  # clang and its runtime (libFuzzer, sanitizers) build the fuzz programs: scripts/fuzz.sh
+  clang libclang-rt-14-dev
 )
 # node and npm bundle three.js for `treemesh view` (scripts/build-web.sh); any node >= 18
 # will do, so Debian's is installed only when none is on PATH.

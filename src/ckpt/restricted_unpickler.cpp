@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "treemesh/error.hpp"
+#include "treemesh/util/byte_reader.hpp"
 
 namespace treemesh {
 namespace {
@@ -46,15 +47,16 @@ std::string printable(std::string_view s, size_t max = 80) {
 class Interpreter {
  public:
   Interpreter(std::string_view data, const std::string& context, const UnpickleLimits& limits)
-      : d_(data), ctx_(context), limits_(limits) {}
+      : r_(data, context), limits_(limits) {}
 
   PickleTree run() {
     while (true) {
-      op_pos_ = pos_;
-      const uint8_t op = u8();
+      op_pos_ = r_.offset();
+      if (r_.at_end()) err("truncated pickle (no STOP opcode)");
+      const uint8_t op = r_.u8("opcode");
       switch (op) {
-        case 0x80: u8(); break;                         // PROTO
-        case 0x95: bytes(8); break;                     // FRAME (framing only)
+        case 0x80: le(1); break;                        // PROTO
+        case 0x95: le(8); break;                        // FRAME (framing only)
         case '.': {                                     // STOP
           if (stack_.size() != 1) err("STOP with {} values on the stack", stack_.size());
           t_.root = stack_.back();
@@ -74,7 +76,7 @@ class Interpreter {
         case 0x8b: long_int(le(4)); break;                                     // LONG4
         case 'G': {                                                            // BINFLOAT
           uint64_t bits = 0;
-          for (int k = 0; k < 8; ++k) bits = (bits << 8) | u8();  // big-endian
+          for (char c : r_.bytes(8, "BINFLOAT argument")) bits = (bits << 8) | static_cast<uint8_t>(c);  // big-endian
           double f;
           std::memcpy(&f, &bits, 8);
           uint32_t v = make(V::Float);
@@ -172,34 +174,15 @@ class Interpreter {
   }
 
  private:
+  // Errors name the offset of the opcode being run. [O(1)]
   template <typename... Args>
   [[noreturn]] void err(fmt::format_string<Args...> f, Args&&... args) const {
-    fail("{} offset {}: {}", ctx_, op_pos_, fmt::format(f, std::forward<Args>(args)...));
+    fail("{} offset {}: {}", r_.where(), op_pos_, fmt::format(f, std::forward<Args>(args)...));
   }
 
-  uint8_t u8() {
-    if (pos_ >= d_.size()) err("truncated pickle (no STOP opcode)");
-    return static_cast<uint8_t>(d_[pos_++]);
-  }
-  std::string_view bytes(uint64_t n) {
-    if (n > d_.size() - pos_) err("length {} runs past the end of the pickle", n);
-    std::string_view s = d_.substr(pos_, static_cast<size_t>(n));
-    pos_ += static_cast<size_t>(n);
-    return s;
-  }
-  uint64_t le(int n) {
-    std::string_view b = bytes(static_cast<uint64_t>(n));
-    uint64_t v = 0;
-    for (int k = n - 1; k >= 0; --k) v = (v << 8) | static_cast<uint8_t>(b[k]);
-    return v;
-  }
-  std::string line() {
-    size_t end = d_.find('\n', pos_);
-    if (end == std::string_view::npos || end - pos_ > 200) err("malformed GLOBAL name");
-    std::string s(d_.substr(pos_, end - pos_));
-    pos_ = end + 1;
-    return s;
-  }
+  std::string_view bytes(uint64_t n) { return r_.bytes(n, "pickle argument"); }
+  uint64_t le(int n) { return r_.uint_le(n, "pickle argument"); }
+  std::string line() { return std::string(r_.until('\n', 200, "GLOBAL name")); }
 
   uint32_t make(V::Kind k) {
     if (t_.values.size() >= limits_.max_values)
@@ -380,10 +363,9 @@ class Interpreter {
     if (k != V::Dict && k != V::None && k != V::Tuple) err("BUILD with a {} state", t_.describe(state));
   }
 
-  std::string_view d_;
-  const std::string& ctx_;
+  ByteReader r_;
   UnpickleLimits limits_;
-  size_t pos_ = 0, op_pos_ = 0;
+  size_t op_pos_ = 0;
   PickleTree t_;
   std::vector<uint32_t> stack_;
   std::vector<size_t> marks_;

@@ -12,6 +12,7 @@
 #include <unordered_set>
 
 #include "treemesh/error.hpp"
+#include "treemesh/util/byte_reader.hpp"
 
 namespace treemesh {
 namespace {
@@ -36,11 +37,6 @@ uint32_t crc_of(const void* p, size_t n, uint32_t seed = 0) {
 
 void put(std::string& s, uint64_t v, int bytes) {
   for (int k = 0; k < bytes; ++k) s += static_cast<char>((v >> (8 * k)) & 0xff);
-}
-uint64_t get(const unsigned char* p, int bytes) {
-  uint64_t v = 0;
-  for (int k = bytes - 1; k >= 0; --k) v = (v << 8) | p[k];
-  return v;
 }
 
 std::string encode_table(const std::vector<WeightsTensor>& ts) {
@@ -203,56 +199,52 @@ WeightsFile WeightsFile::open(const std::string& path) {
   if (size < 8 || !pread_all(impl->fd, 0, h, 8) || std::memcmp(h, kMagic, 8) != 0)
     fail("{}: not a treemesh weights file (bad magic)", path);
   if (size < 64 || !pread_all(impl->fd, 0, h, 64)) fail("{}: truncated: header needs 64 bytes, file has {}", path, size);
-  impl->version = static_cast<uint32_t>(get(h + 8, 4));
+  // Header: magic, u32 version, u32 tensors, u64 config bytes, u64 table bytes, u64 data
+  // offset, u64 file size, u32 config/table CRC, 8 reserved bytes, u32 header CRC.
+  ByteReader hr(std::string_view(reinterpret_cast<const char*>(h), 64), path);
+  hr.skip(8, "header");
+  impl->version = hr.u32("header");
   if (impl->version != kWeightsFormatVersion)
     fail("{}: format version {} is not supported (this build reads version {})", path, impl->version,
          kWeightsFormatVersion);
-  if (crc_of(h, 60) != get(h + 60, 4)) fail("{}: header checksum mismatch (corrupt header)", path);
-  const uint64_t count = get(h + 12, 4), json_bytes = get(h + 16, 8), table_bytes = get(h + 24, 8);
-  impl->data_offset = get(h + 32, 8);
-  impl->file_size = get(h + 40, 8);
+  const uint64_t count = hr.u32("header"), json_bytes = hr.u64("header"), table_bytes = hr.u64("header");
+  impl->data_offset = hr.u64("header");
+  impl->file_size = hr.u64("header");
+  const uint32_t meta_crc = hr.u32("header");
+  hr.skip(8, "header");
+  if (crc_of(h, 60) != hr.u32("header")) fail("{}: header checksum mismatch (corrupt header)", path);
   if (impl->file_size != size)
     fail("{}: truncated or padded: header says {} bytes, file has {}", path, impl->file_size, size);
   if (count > kMaxTensors || json_bytes > kMaxMetaBytes || table_bytes > kMaxMetaBytes ||
       64 + json_bytes + table_bytes > impl->data_offset || impl->data_offset > size || impl->data_offset % kAlign)
     fail("{}: corrupt header (config {} bytes, table {} bytes, data at {})", path, json_bytes, table_bytes,
          impl->data_offset);
-  std::string meta(static_cast<size_t>(json_bytes + table_bytes), '\0');
+  std::vector<char> meta(static_cast<size_t>(json_bytes + table_bytes));  // exact size: see zip_reader.cpp
   if (!pread_all(impl->fd, 64, meta.data(), meta.size())) fail("{}: cannot read config and table", path);
-  if (crc_of(meta.data(), meta.size()) != get(h + 48, 4))
+  if (crc_of(meta.data(), meta.size()) != meta_crc)
     fail("{}: config/table checksum mismatch (corrupt file)", path);
   try {
-    impl->config = nlohmann::json::parse(meta.substr(0, static_cast<size_t>(json_bytes)));
+    impl->config = nlohmann::json::parse(meta.begin(), meta.begin() + static_cast<ptrdiff_t>(json_bytes));
   } catch (const std::exception& e) {
     fail("{}: config JSON does not parse: {}", path, e.what());
   }
-  const auto* t = reinterpret_cast<const unsigned char*>(meta.data()) + json_bytes;
-  size_t pos = 0;
-  const size_t tlen = static_cast<size_t>(table_bytes);
-  auto need = [&](size_t n) {
-    if (tlen - pos < n) fail("{}: tensor table is truncated", path);
-  };
+  // Table, per tensor: u32 name bytes, name, u8 dtype, u8 dimensions, 2 reserved bytes,
+  // u64 sizes[dimensions], u64 data offset, u64 bytes, u32 CRC.
+  ByteReader t(std::string_view(meta.data() + json_bytes, static_cast<size_t>(table_bytes)), path, 64 + json_bytes);
   const uint64_t data_bytes = size - impl->data_offset;
   for (uint64_t i = 0; i < count; ++i) {
     WeightsTensor w;
-    need(4);
-    const size_t name_len = static_cast<size_t>(get(t + pos, 4));
-    pos += 4;
-    need(name_len);
-    w.name.assign(reinterpret_cast<const char*>(t + pos), name_len);
-    pos += name_len;
-    need(4);
-    const uint64_t dt = t[pos];
-    const size_t ndim = t[pos + 1];
-    pos += 4;
+    const uint32_t name_len = t.u32("tensor table");
+    w.name.assign(t.bytes(name_len, "tensor table"));
+    const uint64_t dt = t.u8("tensor table");
+    const size_t ndim = t.u8("tensor table");
+    t.skip(2, "tensor table");
     if (dt > static_cast<uint64_t>(DType::Bool)) fail("{}: tensor '{}' has unknown dtype code {}", path, w.name, dt);
     w.dtype = static_cast<DType>(dt);
-    need(8 * ndim + 20);
-    for (size_t d = 0; d < ndim; ++d, pos += 8) w.shape.push_back(static_cast<int64_t>(get(t + pos, 8)));
-    w.offset = get(t + pos, 8);
-    w.bytes = get(t + pos + 8, 8);
-    w.crc32 = static_cast<uint32_t>(get(t + pos + 16, 4));
-    pos += 20;
+    for (size_t d = 0; d < ndim; ++d) w.shape.push_back(static_cast<int64_t>(t.u64("tensor table")));
+    w.offset = t.u64("tensor table");
+    w.bytes = t.u64("tensor table");
+    w.crc32 = t.u32("tensor table");
     int64_t numel;
     try {
       numel = shape_numel(w.shape);
@@ -269,7 +261,7 @@ WeightsFile WeightsFile::open(const std::string& path) {
       fail("{}: duplicate tensor name '{}'", path, w.name);
     impl->tensors.push_back(std::move(w));
   }
-  if (pos != tlen) fail("{}: tensor table has {} trailing bytes", path, tlen - pos);
+  if (!t.at_end()) t.error("{} trailing bytes in the tensor table", t.remaining());
   WeightsFile f;
   f.impl_ = std::move(impl);
   return f;

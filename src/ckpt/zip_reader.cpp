@@ -15,6 +15,7 @@
 #include <unordered_set>
 
 #include "treemesh/error.hpp"
+#include "treemesh/util/byte_reader.hpp"
 
 namespace treemesh {
 namespace {
@@ -25,14 +26,9 @@ constexpr size_t kMaxEntries = 1u << 20;
 // Deflate cannot expand data by more than about 1032:1; a larger claim is a lie.
 constexpr uint64_t kMaxDeflateRatio = 1040;
 
-uint16_t le16(const unsigned char* p) { return static_cast<uint16_t>(p[0] | (p[1] << 8)); }
-uint32_t le32(const unsigned char* p) {
-  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
-         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
-}
-uint64_t le64(const unsigned char* p) {
-  return static_cast<uint64_t>(le32(p)) | (static_cast<uint64_t>(le32(p + 4)) << 32);
-}
+// Headers are read into exact-size buffers, so an over-read would leave the allocation
+// (and be caught by AddressSanitizer) even if a bounds check were wrong.
+std::string_view view(const std::vector<char>& v) { return {v.data(), v.size()}; }
 
 // Entry names are printed in errors: keep them one short printable line.
 std::string printable(std::string_view s) {
@@ -82,7 +78,7 @@ ZipReader ZipReader::open(const std::string& path) {
 ZipReader ZipReader::from_bytes(std::string bytes, const std::string& name) {
   ZipReader z;
   z.path_ = name;
-  z.memory_ = std::move(bytes);
+  z.memory_.assign(bytes.begin(), bytes.end());  // exact size: see view()
   z.file_size_ = z.memory_.size();
   z.parse();
   return z;
@@ -95,38 +91,51 @@ void ZipReader::parse() {
 
   // End of central directory: 22 bytes plus a comment of up to 65535 bytes at the end.
   const uint64_t tail_len = std::min<uint64_t>(z.file_size_, 22 + 65535);
-  std::vector<unsigned char> tail(tail_len);
-  z.pread_exact(z.file_size_ - tail_len, tail.data(), tail_len);
+  const uint64_t tail_at = z.file_size_ - tail_len;
+  std::vector<char> tail(tail_len);
+  z.pread_exact(tail_at, tail.data(), tail_len);
+  ByteReader e(view(tail), path, tail_at);
   int64_t eocd = -1;
   for (int64_t i = static_cast<int64_t>(tail_len) - 22; i >= 0; --i) {
-    if (le32(&tail[i]) == kEocdSig &&
-        static_cast<uint64_t>(i) + 22 + le16(&tail[i + 20]) == tail_len) {
+    e.seek(static_cast<uint64_t>(i), "end of central directory");
+    if (e.u32("end of central directory") != kEocdSig) continue;
+    e.seek(static_cast<uint64_t>(i) + 20, "end of central directory");
+    if (static_cast<uint64_t>(i) + 22 + e.u16("end of central directory") == tail_len) {
       eocd = i;
       break;
     }
   }
   if (eocd < 0) fail("{}: not a zip archive (no end-of-central-directory record)", path);
-  const uint64_t eocd_pos = z.file_size_ - tail_len + static_cast<uint64_t>(eocd);
-  const unsigned char* e = &tail[eocd];
-  if (le16(e + 4) != 0 || le16(e + 6) != 0) fail("{}: multi-disk zip archives are not supported", path);
-  uint64_t count = le16(e + 10), cd_size = le32(e + 12), cd_offset = le32(e + 16);
+  const uint64_t eocd_pos = tail_at + static_cast<uint64_t>(eocd);
+  e.seek(static_cast<uint64_t>(eocd) + 4, "end of central directory");
+  const uint16_t disk = e.u16("end of central directory"), cd_disk = e.u16("end of central directory");
+  if (disk != 0 || cd_disk != 0) fail("{}: multi-disk zip archives are not supported", path);
+  e.skip(2, "end of central directory");  // entries on this disk
+  uint64_t count = e.u16("end of central directory");
+  uint64_t cd_size = e.u32("end of central directory");
+  uint64_t cd_offset = e.u32("end of central directory");
 
   // ZIP64: a locator just before the EOCD points to the ZIP64 end record.
   if (eocd_pos >= 20) {
-    unsigned char loc[20];
-    z.pread_exact(eocd_pos - 20, loc, 20);
-    if (le32(loc) == kLocatorSig) {
-      const uint64_t rec = le64(loc + 8);
+    std::vector<char> loc(20);
+    z.pread_exact(eocd_pos - 20, loc.data(), 20);
+    ByteReader l(view(loc), path, eocd_pos - 20);
+    if (l.u32("ZIP64 locator") == kLocatorSig) {
+      l.skip(4, "ZIP64 locator");  // disk of the record
+      const uint64_t rec = l.u64("ZIP64 locator");
       if (rec > eocd_pos - 20 || eocd_pos - 20 - rec < 56)
         fail("{}: ZIP64 end record offset {} is outside the archive", path, rec);
-      unsigned char r[56];
-      z.pread_exact(rec, r, 56);
-      if (le32(r) != kEocd64Sig) fail("{}: bad ZIP64 end record signature at offset {}", path, rec);
-      if (le32(r + 16) != 0 || le32(r + 20) != 0)
-        fail("{}: multi-disk zip archives are not supported", path);
-      count = le64(r + 32);
-      cd_size = le64(r + 40);
-      cd_offset = le64(r + 48);
+      std::vector<char> rbytes(56);
+      z.pread_exact(rec, rbytes.data(), 56);
+      ByteReader r(view(rbytes), path, rec);
+      if (r.u32("ZIP64 end record") != kEocd64Sig) fail("{}: bad ZIP64 end record signature at offset {}", path, rec);
+      r.skip(12, "ZIP64 end record");  // record size, versions
+      const uint32_t disk64 = r.u32("ZIP64 end record"), cd_disk64 = r.u32("ZIP64 end record");
+      if (disk64 != 0 || cd_disk64 != 0) fail("{}: multi-disk zip archives are not supported", path);
+      r.skip(8, "ZIP64 end record");  // entries on this disk
+      count = r.u64("ZIP64 end record");
+      cd_size = r.u64("ZIP64 end record");
+      cd_offset = r.u64("ZIP64 end record");
     }
   }
   if (cd_offset > eocd_pos || cd_size > eocd_pos - cd_offset)
@@ -135,48 +144,41 @@ void ZipReader::parse() {
   if (count > kMaxEntries || count > cd_size / 46)
     fail("{}: implausible entry count {} for a {}-byte central directory", path, count, cd_size);
 
-  std::vector<unsigned char> cd(cd_size);
+  std::vector<char> cd(cd_size);
   z.pread_exact(cd_offset, cd.data(), cd_size);
+  ByteReader c(view(cd), path, cd_offset);
   std::unordered_set<std::string> names;
-  size_t pos = 0;
   for (uint64_t i = 0; i < count; ++i) {
-    if (cd_size - pos < 46 || le32(&cd[pos]) != kCentralSig)
-      fail("{}: central directory entry {} at offset {} is corrupt", path, i, cd_offset + pos);
-    const unsigned char* h = &cd[pos];
-    const uint16_t flags = le16(h + 8);
+    const uint64_t at = c.file_offset();
+    if (c.remaining() < 46 || c.u32("central directory entry") != kCentralSig)
+      c.error_at(at, "central directory entry {} is corrupt", i);
+    c.skip(4, "central directory entry");  // versions
+    const uint16_t flags = c.u16("central directory entry");
     ZipEntry ent;
-    ent.method = le16(h + 10);
-    ent.crc32 = le32(h + 16);
-    ent.compressed_size = le32(h + 20);
-    ent.size = le32(h + 24);
-    const size_t name_len = le16(h + 28), extra_len = le16(h + 30), comment_len = le16(h + 32);
-    uint64_t local = le32(h + 42);
-    if (cd_size - pos - 46 < name_len + extra_len + comment_len)
-      fail("{}: central directory entry {} overruns the directory", path, i);
-    ent.name.assign(reinterpret_cast<const char*>(h + 46), name_len);
+    ent.method = c.u16("central directory entry");
+    c.skip(4, "central directory entry");  // time, date
+    ent.crc32 = c.u32("central directory entry");
+    ent.compressed_size = c.u32("central directory entry");
+    ent.size = c.u32("central directory entry");
+    const size_t name_len = c.u16("central directory entry"), extra_len = c.u16("central directory entry"),
+                 comment_len = c.u16("central directory entry");
+    c.skip(8, "central directory entry");  // disk, attributes
+    uint64_t local = c.u32("central directory entry");
+    c.need(name_len + extra_len + comment_len, "central directory entry");
+    ent.name.assign(c.bytes(name_len, "entry name"));
     // ZIP64 extended information: present fields follow in a fixed order, and only for the
     // 32-bit fields that hold the 0xFFFFFFFF placeholder.
-    const unsigned char* x = h + 46 + name_len;
-    for (size_t k = 0; k + 4 <= extra_len;) {
-      const uint16_t id = le16(x + k), len = le16(x + k + 2);
-      if (k + 4 + len > extra_len) fail("{}: entry '{}': extra field overruns its header", path, printable(ent.name));
-      if (id == 0x0001) {
-        const unsigned char* f = x + k + 4;
-        size_t left = len;
-        auto take = [&](uint64_t& field) {
-          if (field != 0xffffffffu) return;
-          if (left < 8) fail("{}: entry '{}': ZIP64 extra field too short", path, printable(ent.name));
-          field = le64(f);
-          f += 8;
-          left -= 8;
-        };
-        take(ent.size);
-        take(ent.compressed_size);
-        take(local);
-      }
-      k += 4 + len;
+    ByteReader x(c.bytes(extra_len, "extra field"), path, c.file_offset() - extra_len);
+    while (x.remaining() >= 4) {
+      const uint16_t id = x.u16("extra field"), len = x.u16("extra field");
+      const uint64_t field_at = x.file_offset();
+      const std::string_view field = x.bytes(len, "extra field");
+      if (id != 0x0001) continue;
+      ByteReader f(field, path, field_at);
+      for (uint64_t* v : {&ent.size, &ent.compressed_size, &local})
+        if (*v == 0xffffffffu) *v = f.u64("ZIP64 extra field");
     }
-    pos += 46 + name_len + extra_len + comment_len;
+    c.skip(comment_len, "entry comment");
 
     const std::string shown = printable(ent.name);
     if (!names.insert(ent.name).second) fail("{}: duplicate entry '{}'", path, shown);
@@ -191,12 +193,15 @@ void ZipReader::parse() {
       fail("{}: deflate entry '{}' claims {} bytes from {} (impossible ratio)", path, shown,
            ent.size, ent.compressed_size);
     // Local header: its own name/extra lengths decide where the data starts.
-    unsigned char lh[30];
     if (local > z.file_size_ || z.file_size_ - local < 30)
       fail("{}: entry '{}': local header offset {} is outside the file", path, shown, local);
-    z.pread_exact(local, lh, 30);
-    if (le32(lh) != kLocalSig) fail("{}: entry '{}': bad local header signature at offset {}", path, shown, local);
-    ent.data_offset = local + 30 + le16(lh + 26) + le16(lh + 28);
+    std::vector<char> lh(30);
+    z.pread_exact(local, lh.data(), 30);
+    ByteReader h(view(lh), path, local);
+    if (h.u32("local header") != kLocalSig) fail("{}: entry '{}': bad local header signature at offset {}", path, shown, local);
+    h.skip(22, "local header");  // versions, flags, method, time, date, crc, sizes
+    const uint16_t local_name = h.u16("local header"), local_extra = h.u16("local header");
+    ent.data_offset = local + 30 + local_name + local_extra;
     if (ent.data_offset > cd_offset || ent.compressed_size > cd_offset - ent.data_offset)
       fail("{}: truncated or corrupt: entry '{}' data ({} bytes at offset {}) runs past the "
            "central directory at {}", path, shown, ent.compressed_size, ent.data_offset, cd_offset);

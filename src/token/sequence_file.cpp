@@ -9,6 +9,7 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/util/byte_reader.hpp"
 
 namespace treemesh {
 namespace {
@@ -21,25 +22,6 @@ bool ends_with(const std::string& s, const std::string& e) {
 }
 
 
-// Bounds-checked little-endian reader over untrusted bytes.
-struct Reader {
-  const std::string& b;
-  const std::string& where;
-  size_t pos = 0;
-  template <typename T>
-  T get(const char* what) {
-    if (b.size() - pos < sizeof(T)) fail("{}: truncated at byte {} while reading {}", where, pos, what);
-    T v;
-    std::memcpy(&v, b.data() + pos, sizeof(T));
-    pos += sizeof(T);
-    return v;
-  }
-  void need(uint64_t count, uint64_t each, const char* what) {
-    if (each && count > (b.size() - pos) / each)
-      fail("{}: truncated at byte {}: {} {} do not fit in the file", where, pos, count, what);
-  }
-};
-
 int32_t as_index(const json& v, const std::string& where, const char* what) {
   if (!v.is_number_integer()) fail("{}: {} is not an integer", where, what);
   int64_t x = v.get<int64_t>();
@@ -47,7 +29,7 @@ int32_t as_index(const json& v, const std::string& where, const char* what) {
   return static_cast<int32_t>(x);
 }
 
-SequenceFile from_json(const std::string& bytes, const std::string& where) {
+SequenceFile from_json(std::string_view bytes, const std::string& where) {
   json j = json::parse(bytes, nullptr, false);
   if (j.is_discarded()) fail("{}: not valid JSON", where);
   if (!j.is_object()) fail("{}: top level is not a JSON object", where);
@@ -95,33 +77,37 @@ SequenceFile from_json(const std::string& bytes, const std::string& where) {
   return s;
 }
 
-SequenceFile from_binary(const std::string& b, const std::string& where) {
-  Reader r{b, where};
+// The body is read by one ByteReader that stops before the CRC, so no field can run into
+// it. [O(size)]
+SequenceFile from_binary(std::string_view b, const std::string& where) {
   if (b.size() < 8) fail("{}: truncated: {} bytes is shorter than the header", where, b.size());
-  r.pos = 4;
-  uint32_t version = r.get<uint32_t>("version");
+  ByteReader head(b, where);
+  head.skip(4, "magic");
+  const uint32_t version = head.u32("version");
   if (version == 0 || version > kSequenceFormatVersion)
     fail("{}: binary sequence version {} is not supported (this treemesh reads 1..{})", where, version, kSequenceFormatVersion);
   if (b.size() < 12) fail("{}: truncated header", where);
-  uint32_t stored_crc;
-  std::memcpy(&stored_crc, b.data() + b.size() - 4, 4);
+  ByteReader tail(b.substr(b.size() - 4), where, b.size() - 4);
+  const uint32_t stored_crc = tail.u32("checksum");
   uint32_t crc = static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(b.size() - 4)));
   if (crc != stored_crc) fail("{}: checksum mismatch (file is corrupt or truncated)", where);
+  ByteReader r(b.substr(0, b.size() - 4), where);
+  r.skip(8, "header");
   SequenceFile s;
-  s.mesh.bits = static_cast<int>(r.get<uint32_t>("bit depth"));
+  s.mesh.bits = static_cast<int>(r.u32("bit depth"));
   if (s.mesh.bits < 5 || s.mesh.bits > 10) fail("{}: bit depth {} is outside 5..10", where, s.mesh.bits);
-  uint32_t nv = r.get<uint32_t>("vertex count"), nf = r.get<uint32_t>("face count"),
-           nc = r.get<uint32_t>("component count");
-  const uint32_t width = r.get<uint32_t>("index width");
+  uint32_t nv = r.u32("vertex count"), nf = r.u32("face count"),
+           nc = r.u32("component count");
+  const uint32_t width = r.u32("index width");
   if (width != 2 && width != 4) fail("{}: index width {} is neither 2 nor 4", where, width);
   auto index = [&](const char* what) -> int64_t {
-    return width == 2 ? static_cast<int64_t>(r.get<uint16_t>(what)) : static_cast<int64_t>(r.get<uint32_t>(what));
+    return width == 2 ? static_cast<int64_t>(r.u16(what)) : static_cast<int64_t>(r.u32(what));
   };
-  r.need(nv, 6, "vertices");
+  r.need_array(nv, 6, "vertices");
   s.mesh.V.resize(nv);
   for (auto& v : s.mesh.V)
-    for (int k = 0; k < 3; ++k) v[k] = r.get<uint16_t>("vertex");
-  r.need(nf, 3 * width, "faces");
+    for (int k = 0; k < 3; ++k) v[k] = r.u16("vertex");
+  r.need_array(nf, 3 * width, "faces");
   s.mesh.F.resize(nf);
   for (auto& f : s.mesh.F)
     for (int k = 0; k < 3; ++k) {
@@ -129,13 +115,13 @@ SequenceFile from_binary(const std::string& b, const std::string& where) {
       if (c >= nv) fail("{}: face corner {} is outside [0, {})", where, c, nv);
       f[k] = static_cast<int32_t>(c);
     }
-  r.need(nc, 2 * width + 4, "components");
+  r.need_array(nc, 2 * width + 4, "components");
   for (uint32_t c = 0; c < nc; ++c) {
     ComponentTraversal ct;
     const int64_t a = index("component start"), bb = index("component start");
     if (a >= nv || bb >= nv) fail("{}: component {} starts at a vertex outside [0, {})", where, c, nv);
-    uint32_t n = r.get<uint32_t>("component length");
-    r.need(n, width, "targets");
+    uint32_t n = r.u32("component length");
+    r.need_array(n, width, "targets");
     ct.targets.resize(n);
     for (auto& t : ct.targets) {
       int64_t v = index("target") - 2;
@@ -155,7 +141,7 @@ SequenceFile from_binary(const std::string& b, const std::string& where) {
     }
     s.traversal.components.push_back(std::move(ct));
   }
-  if (r.pos != b.size() - 4) fail("{}: {} unexpected bytes before the checksum", where, b.size() - 4 - r.pos);
+  if (!r.at_end()) r.error("{} unexpected bytes before the checksum", r.remaining());
   try {
     validate(s.mesh);
   } catch (const Error& e) {
@@ -216,7 +202,7 @@ std::string sequence_to_binary(const SequenceFile& s) {
   return b;
 }
 
-SequenceFile parse_sequence(const std::string& bytes, const std::string& where) {
+SequenceFile parse_sequence(std::string_view bytes, const std::string& where) {
   if (bytes.empty()) fail("{}: empty file", where);
   if (bytes.size() >= 4 && std::memcmp(bytes.data(), kMagic, 4) == 0) return from_binary(bytes, where);
   size_t i = bytes.find_first_not_of(" \t\r\n");

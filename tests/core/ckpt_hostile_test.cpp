@@ -6,6 +6,7 @@
 #include <random>
 
 #include "ckpt_test_util.hpp"
+#include "exact_bytes.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/ckpt/restricted_unpickler.hpp"
 #include "treemesh/ckpt/torch_checkpoint.hpp"
@@ -48,9 +49,10 @@ bool open_and_read_all(const std::string& bytes) {
   }
 }
 
+// The pickle is parsed from an exact-size copy, so an over-read is caught under ASan.
 std::string pickle_error(const std::string& pkl) {
   try {
-    unpickle_restricted(pkl, "test.pkl");
+    unpickle_restricted(test::ExactBytes(pkl).view(), "test.pkl");
   } catch (const Error& e) {
     return e.what();
   }
@@ -125,7 +127,7 @@ TEST(CkptHostile, HandMadePicklesAreRefused) {
       {kProto + G("collections", "OrderedDict") + "(K\x01tR.", "OrderedDict with constructor arguments"},
       {kProto + "h\x05.", "memo index 5 was never stored"},
       {kProto + "j\xff\xff\xff\x7f.", "memo index 2147483647 was never stored"},
-      {kProto + "X\xff\xff\xff\x7f" + "abc.", "runs past the end"},
+      {kProto + "X\xff\xff\xff\x7f" + "abc.", "offset 7: truncated pickle argument (needs 2147483647 bytes, 4 left)"},
       {kProto + "}" + U("k") + ".", "STOP with 2 values"},
       {kProto + "]", "truncated pickle"},
       {kProto + "u.", "no MARK"},
@@ -140,7 +142,7 @@ TEST(CkptHostile, HandMadePicklesAreRefused) {
       {kProto + "\x81.", "unsupported pickle opcode 0x81"},
       {kProto + "]" + "]b.", "BUILD on a list"},
       {kProto + G("torch._utils", "_rebuild_tensor_v2") + tuple({I(1)}) + "R.", "_rebuild_tensor_v2 with 1 arguments"},
-      {kProto + "c" + std::string(300, 'a') + "\n", "malformed GLOBAL name"},
+      {kProto + "c" + std::string(300, 'a') + "\n", "offset 3: GLOBAL name is not terminated within 200 bytes"},
   };
   for (const auto& [pkl, fragment] : cases) {
     const std::string msg = pickle_error(pkl);
@@ -209,6 +211,8 @@ TEST(CkptHostile, HandMadeZip64ArchiveReads) {
   EXPECT_EQ(got[2], 3.25f);
 }
 
+// open_bytes copies each prefix into an exact-size buffer (ZipReader::from_bytes), so an
+// over-read is caught under ASan.
 TEST(CkptHostile, EveryTruncationIsAnError) {
   for (const char* name : {"views.pt", "views_deflate.pt", "views_zip64.pt"}) {
     const std::string bytes = ckpt_test::slurp(fixture(name));

@@ -6,6 +6,7 @@
 
 #include <random>
 
+#include "exact_bytes.hpp"
 #include "test_util.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/pipeline.hpp"
@@ -53,11 +54,27 @@ TEST(DecodeFuzz, GarbageEndsInProblemsNotCrashes) {
   EXPECT_EQ(one.faces[0], (Face{0, 1, 2}));
 }
 
+// Each prefix is an exact-size allocation, so an over-read is caught under ASan.
 TEST(DecodeFuzz, EveryTruncationOfABinaryFileIsRefused) {
   const std::string bin = sequence_to_binary(nut_sequence());
   for (size_t n = 0; n < bin.size(); n += (n < 64 ? 1 : 37))
-    EXPECT_THROW(parse_sequence(bin.substr(0, n), "t.tmsq"), Error) << n;
+    EXPECT_THROW(parse_sequence(test::ExactBytes(std::string_view(bin).substr(0, n)).view(), "t.tmsq"), Error) << n;
   EXPECT_NO_THROW(parse_sequence(bin, "t.tmsq"));
+}
+
+// A body cut short under a valid checksum: the error names the field and its offset.
+TEST(DecodeFuzz, CutBodyNamesTheOffset) {
+  const SequenceFile s = nut_sequence();
+  std::string b = sequence_to_binary(s).substr(0, 40);  // 28-byte header + 2 vertices
+  const uint32_t crc = static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(b.size())));
+  b.append(reinterpret_cast<const char*>(&crc), 4);
+  try {
+    parse_sequence(b, "t.tmsq");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              fmt::format("t.tmsq offset 28: truncated vertices ({} items of 6 bytes, 12 bytes left)", s.mesh.V.size()));
+  }
 }
 
 TEST(DecodeFuzz, ByteFlipsAreCaught) {

@@ -58,7 +58,7 @@ class ZipReader {
   std::string path_;
   int fd_ = -1;
   uint64_t file_size_ = 0;
-  std::string memory_;  // the archive itself when opened with from_bytes (fd_ is -1)
+  std::vector<char> memory_;  // the archive itself when opened with from_bytes (fd_ is -1)
   std::vector<ZipEntry> entries_;
 };
 

@@ -6,6 +6,7 @@
 //    The golden files in ../shared/golden read as this form (format/version optional).
 //  - binary (".tmsq"): magic "TMSQ", u32 version, then the same data; CRC-32 at the end.
 #include <string>
+#include <string_view>
 
 #include "treemesh/mesh/mesh.hpp"
 #include "treemesh/token/tree_sequence.hpp"
@@ -21,8 +22,9 @@ struct SequenceFile {
 
 std::string sequence_to_json(const SequenceFile& s);
 std::string sequence_to_binary(const SequenceFile& s);
-// Parse either form (detected by content). Throws Error "WHERE: what is wrong".
-SequenceFile parse_sequence(const std::string& bytes, const std::string& where);
+// Parse either form (detected by content). Throws Error "WHERE: what is wrong" (binary:
+// "WHERE offset N: ..." where a field is cut or wrong). [O(size)]
+SequenceFile parse_sequence(std::string_view bytes, const std::string& where);
 
 SequenceFile read_sequence_file(const std::string& path);
 void write_sequence_file(const SequenceFile& s, const std::string& path);  // by extension
