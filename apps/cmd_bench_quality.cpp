@@ -10,7 +10,7 @@
 
 #include "command.hpp"
 #include "options.hpp"
-#include "treemesh/data/subprocess.hpp"
+#include "treemesh/util/subprocess.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/eval/baselines.hpp"
 #include "treemesh/eval/comparison.hpp"

@@ -78,8 +78,9 @@ int run(const Options& o) {
   }
   out.finish();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::fprintf(stderr, "%swrote %s: %zu tensors, %s, %s, %.2f s\n", tty ? "\n" : "", o.output.c_str(),
-               table.size(), describe(cfg).c_str(), keep ? "dtypes kept" : dtype_name(target), secs);
+  if (tty) std::fprintf(stderr, "\n");
+  std::printf("wrote %s: %zu tensors, %s, %s, %.2f s\n", o.output.c_str(), table.size(), describe(cfg).c_str(),
+              keep ? "dtypes kept" : dtype_name(target), secs);
   return 0;
 }
 

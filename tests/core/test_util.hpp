@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "treemesh/mesh/mesh.hpp"
-#include "treemesh/mesh/primitives.hpp"
+#include "primitives.hpp"
 
 namespace treemesh::test {
 

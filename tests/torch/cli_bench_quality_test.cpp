@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/test_util.hpp"
-#include "treemesh/data/subprocess.hpp"
+#include "treemesh/util/subprocess.hpp"
 #include "treemesh/mesh/io.hpp"
 
 namespace treemesh {
