@@ -25,8 +25,8 @@ struct GenerateArgs {
   int64_t points = 0;
   std::string sampling = "uniform";
   int64_t max_faces = 0, max_steps = 0, decimate = 0;
-  bool greedy = false, paper = false, quiet = false, no_fix_normals = false;
-  double n_eos = 0.25;
+  bool quiet = false, no_fix_normals = false;
+  SamplingParams sampler;  // the sampling options write straight into it
 };
 
 int run_generate(const GenerateArgs& a) {
@@ -41,11 +41,9 @@ int run_generate(const GenerateArgs& a) {
 
   GenerateOptions opt;
   opt.seed = a.seed;
-  opt.greedy = a.greedy;
-  opt.paper = a.paper;
+  opt.sampling = a.sampler;
   opt.max_faces = a.max_faces;
   opt.max_steps = a.max_steps;
-  opt.n_eos_per_component = a.n_eos;
   opt.interrupt = &g_interrupt;
   if (!a.quiet)
     opt.progress = [](const GenerateProgress& p) {
@@ -94,9 +92,22 @@ const bool registered = add_command("generate", "generate a mesh from a point cl
   sub.add_option("--max-faces", a->max_faces, "stop after this many faces (0: no limit)");
   sub.add_option("--max-steps", a->max_steps, "decoder positions (0: the model's limit, 30000)");
   sub.add_option("--decimate", a->decimate, "simplify the input mesh to about N faces first (meshoptimizer)");
-  sub.add_option("--n-eos", a->n_eos, "EOS logit bias added per new component")->capture_default_str();
-  sub.add_flag("--greedy", a->greedy, "argmax decoding (no sampling)");
-  sub.add_flag("--paper", a->paper, "paper settings: top-k 5, temperatures 1 / 0.4 / 0.2 at stack 10 / 30");
+  // Sampling. CLI11 runs option callbacks in the order they are added, so --paper (which
+  // replaces the whole SamplingParams) is added first and the options below refine it,
+  // wherever they stand on the command line.
+  sub.add_flag_callback("--paper", [a] { a->sampler = SamplingParams::paper(); },
+                        "paper settings: top-k 5, pop temperatures 1 / 0.4 / 0.2 at stack 10 / 30");
+  sub.add_option("--top-k", a->sampler.top_k, "z, y and x draw from their k largest logits (0: all)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub.add_option_function<double>(
+         "--temperature", [a](double t) { a->sampler.temperature = TemperatureSchedule::constant(t); },
+         "one temperature at every step (default: 1 at component starts, 0.7 / 0.5 / 0.2 at pops by stack "
+         "depth < 10 / < 100 / more)")
+      ->check(CLI::PositiveNumber);
+  sub.add_option("--n-eos", a->sampler.eos_bias_per_component, "EOS logit bias added per new component")
+      ->capture_default_str();
+  sub.add_flag("--greedy", a->sampler.greedy, "argmax decoding (no sampling)");
   sub.add_flag("--no-fix-normals", a->no_fix_normals,
                "keep the generated winding (default: make it consistent, then outward, as the reference)");
   sub.add_flag("--quiet,-q", a->quiet, "no progress line");

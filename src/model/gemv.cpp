@@ -283,7 +283,30 @@ void attend_one_bf16(const uint16_t* K, const uint16_t* V, const float* q, float
   split(heads, &j, attend_kernel<Bf16Rows>(width));
 }
 
+void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16) {
+  for (int p = 0; p < count; ++p) {
+    const GemvPart& g = parts[p];
+    for (int64_t r = 0; r < g.out; ++r) {
+      float s = 0.f;
+      if (bf16) {
+        const auto* W = static_cast<const uint16_t*>(g.W) + r * in;
+        const auto* xb = static_cast<const uint16_t*>(x);
+        for (int64_t i = 0; i < in; ++i) s += bf16_to_float(W[i]) * bf16_to_float(xb[i]);
+        if (g.b) s += bf16_to_float(static_cast<const uint16_t*>(g.b)[r]);
+        static_cast<uint16_t*>(g.y)[r] = float_to_bf16(s);
+      } else {
+        const auto* W = static_cast<const float*>(g.W) + r * in;
+        const auto* xf = static_cast<const float*>(x);
+        for (int64_t i = 0; i < in; ++i) s += W[i] * xf[i];
+        if (g.b) s += static_cast<const float*>(g.b)[r];
+        static_cast<float*>(g.y)[r] = s;
+      }
+    }
+  }
+}
+
 void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split) {
+  if (!(bf16 ? gemv_available_bf16() : gemv_available_fp32())) return gemv_parts_reference(parts, count, x, in, bf16);
   int64_t rows = 0;
   for (int i = 0; i < count; ++i) rows += parts[i].out;
   PartsJob j{parts, count, x, in, bf16};

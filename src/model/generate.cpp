@@ -2,6 +2,8 @@
 #include "treemesh/model/generate.hpp"
 
 #include <chrono>
+#include <cmath>
+#include <string>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -11,11 +13,6 @@
 #include "treemesh/token/tree_sequence.hpp"
 
 namespace treemesh {
-
-double stack_temperature(size_t n, bool paper) {
-  if (paper) return n < 10 ? 1.0 : n < 30 ? 0.4 : 0.2;
-  return n < 10 ? 0.7 : n < 100 ? 0.5 : 0.2;
-}
 
 namespace {
 
@@ -30,6 +27,9 @@ uint64_t cyclic_key(Face f) {
   return (uint64_t(uint32_t(g[0])) << 42) ^ (uint64_t(uint32_t(g[1])) << 21) ^ uint64_t(uint32_t(g[2]));
 }
 
+// The hash map key of a grid position on a Q-step grid.
+int64_t position_key(const IVec3& q, int64_t Q) { return int64_t(q[0]) + Q * (int64_t(q[1]) + Q * q[2]); }
+
 std::vector<float> to_vector(const torch::Tensor& t) {
   auto c = t.to(torch::kFloat).to(torch::kCPU).contiguous().view({-1});
   return std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
@@ -40,194 +40,229 @@ struct Sampled {
   IVec3 q{0, 0, 0};
 };
 
+// One generation run: the prefilled cache, the tree decoder, the vertices and faces so far,
+// the sampler chains (built once) and the EOS bias they read.
+class Generation {
+ public:
+  Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt);
+  // Steps until a stop rule ends the run. [O(steps * (weights + steps * width))]
+  GenerateResult run();
+
+ private:
+  // Why the run ends before the next step (interrupt, finished decoder), or "". [O(1)]
+  std::string stop_before_step() const;
+  // One step at position `step`; false when it ends the run (stop_reason set). [O(weights + step D)]
+  bool take_step(int64_t step);
+  // The decoder's hidden state [1, 1, D] for the tree decoder's next input. [O(weights + step D)]
+  torch::Tensor decode(int64_t step);
+  // The phase's temperature and forbidden z classes, with the EOS bias so far. [O(1)]
+  DrawContext draw_context(TreeDecoder::Phase phase) const;
+  // z, then y and x when z is a vertex class; the EOS bias grows while EOS is drawable.
+  // [O(head weights)]
+  Sampled sample_xyz(const torch::Tensor& h, const DrawContext& ctx);
+  // An existing vertex at the position, or the id the next new vertex gets. [O(1)]
+  int32_t vertex_target(const IVec3& q) const;
+  bool repeats_a_face(int32_t target) const { return face_keys_.count(cyclic_key(dec_.candidate_face(target))) > 0; }
+  // The target for a pop whose face exists already: STOP while the stack has work, else the
+  // same hidden state re-sampled at rising temperature (`s` becomes the accepted draw), STOP
+  // when no try gives a new face. The step's cache slot is unchanged (same input).
+  // [O(max_resamples * head weights)]
+  int32_t resolve_duplicate(const torch::Tensor& h, Sampled& s);
+  // The elapsed time and counts to the progress callback. [O(1)]
+  void report(int64_t steps) const;
+  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+
+  TreeMeshGPTImpl& model_;
+  const GenerateOptions& opt_;
+  const SamplingParams& sp_;
+  const int Q_, STOP_, EOS_;
+  const int64_t max_steps_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  torch::Device dev_;
+  torch::TensorOptions i64_ = torch::TensorOptions().dtype(torch::kLong);
+  KVCache cache_;
+  int64_t prefix_len_ = 0;
+  SamplerChain z_chain_, coordinate_chain_;
+  Rng rng_;
+  TreeDecoder dec_;
+  GenerateResult res_;
+  std::unordered_map<int64_t, int32_t> vertex_of_position_;
+  std::unordered_set<uint64_t> face_keys_;
+  double eos_bias_ = 0;
+  bool first_component_ = true;
+  int32_t components_started_ = 0;
+  double last_report_ = 0;
+};
+
+Generation::Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt)
+    : model_(model),
+      opt_(opt),
+      sp_(opt.sampling),
+      Q_(int(model.config().num_classes())),
+      STOP_(Q_),
+      EOS_(Q_ + 1),
+      max_steps_(opt.max_steps > 0 ? std::min(opt.max_steps, model.config().max_seq_len) : model.config().max_seq_len),
+      dev_(model.dtype_probe().device()),
+      z_chain_(z_chain(opt.sampling, EOS_, kForbidden)),
+      coordinate_chain_(coordinate_chain(opt.sampling)),
+      rng_(opt.seed) {
+  if (points.dim() != 2 || points.size(1) != 3) fail("generate: points must be [N, 3], got {} dims", points.dim());
+  sp_.validate();
+  const ModelConfig& cfg = model.config();
+  // the prefix once
+  auto prefix = model.prefix_from_latents(model.encode_points(points.unsqueeze(0).to(dev_)));
+  prefix_len_ = prefix.size(1);
+  cache_.allocate(cfg.depth, cfg.heads, cfg.head_dim, prefix_len_ + max_steps_,
+                  torch::TensorOptions().dtype(model.dtype_probe().scalar_type()).device(dev_));
+  model.decoder->prefill(cache_, prefix);
+  res_.mesh.bits = cfg.quant_bits;
+}
+
+std::string Generation::stop_before_step() const {
+  if (opt_.interrupt && opt_.interrupt->load()) return "interrupted";
+  if (dec_.done()) return "decoder done: " + dec_.error();
+  return "";
+}
+
+torch::Tensor Generation::decode(int64_t step) {
+  const EdgeIn in = dec_.next_input();
+  const InputKind kind = in[0] < 0 ? InputKind::Sos : in[1] < 0 ? InputKind::Sos2 : InputKind::Edge;
+  auto position = [&](int32_t id) {
+    const IVec3 q = id >= 0 ? res_.mesh.V[id] : IVec3{0, 0, 0};
+    return torch::tensor({int64_t(q[0]), int64_t(q[1]), int64_t(q[2])}, i64_).view({1, 1, 3});
+  };
+  auto kt = torch::full({1, 1}, int64_t(kind), i64_);
+  auto ut = position(in[0]), vt = position(in[1]);
+  auto emb = model_.embed_inputs(kt, ut, vt, torch::full({1}, step, i64_));
+  return model_.decoder->step(cache_, emb, prefix_len_ + step);
+}
+
+DrawContext Generation::draw_context(TreeDecoder::Phase phase) const {
+  DrawContext c;
+  c.eos_bias = eos_bias_;
+  if (phase == TreeDecoder::Phase::Pop) {
+    c.temperature = sp_.temperature.at_pop(dec_.stack_size());
+    return c;
+  }
+  c.temperature = sp_.temperature.start;
+  // a component's first edge always gets a vertex; the first component cannot end before it
+  // has one
+  if (phase == TreeDecoder::Phase::ExpectC || !first_component_) c.forbid = {STOP_};
+  else c.forbid = {STOP_, EOS_};
+  return c;
+}
+
+Sampled Generation::sample_xyz(const torch::Tensor& h, const DrawContext& ctx) {
+  Sampled s;
+  // the EOS bias grows while EOS survives the transforms (the same transformed logits are drawn from)
+  auto z = z_chain_.apply(to_vector(model_.logits_z(h)), ctx);
+  if (std::isfinite(z[EOS_])) eos_bias_ += sp_.eos_bias_per_step;
+  s.z_class = z_chain_.chooser(z, rng_);
+  if (s.z_class >= Q_) return s;
+  auto zt = torch::full({1, 1}, int64_t(s.z_class), i64_.device(dev_));
+  const int y = coordinate_chain_.sample(to_vector(model_.logits_y(h, zt)), rng_, ctx);
+  auto yt = torch::full({1, 1}, int64_t(y), i64_.device(dev_));
+  const int x = coordinate_chain_.sample(to_vector(model_.logits_x(h, zt, yt)), rng_, ctx);
+  s.q = {x, y, s.z_class};
+  return s;
+}
+
+int32_t Generation::vertex_target(const IVec3& q) const {
+  auto it = vertex_of_position_.find(position_key(q, Q_));
+  return it != vertex_of_position_.end() ? it->second : int32_t(res_.mesh.V.size());
+}
+
+int32_t Generation::resolve_duplicate(const torch::Tensor& h, Sampled& s) {
+  if (dec_.stack_size() > 0) return kStop;
+  DrawContext ctx;
+  ctx.temperature = sp_.resample_temperature;
+  for (int tries = 0; tries < sp_.max_resamples; ++tries, ctx.temperature += sp_.resample_temperature_step) {
+    ctx.eos_bias = eos_bias_;
+    Sampled r = sample_xyz(h, ctx);
+    if (r.z_class >= Q_) {
+      if (r.z_class == EOS_) s = r;
+      return kStop;
+    }
+    const int32_t t = vertex_target(r.q);
+    if (!repeats_a_face(t)) {
+      s = r;
+      return t;
+    }
+  }
+  return kStop;
+}
+
+bool Generation::take_step(int64_t step) {
+  const auto phase = dec_.phase();
+  if (phase == TreeDecoder::Phase::ExpectA) {
+    if (components_started_ > 0) eos_bias_ += sp_.eos_bias_per_component, first_component_ = false;
+    ++components_started_;
+  }
+  auto h = decode(step);
+  Sampled s = sample_xyz(h, draw_context(phase));
+  int32_t target = kStop;
+  if (s.z_class < Q_) {
+    target = vertex_target(s.q);
+    if (phase == TreeDecoder::Phase::Pop && repeats_a_face(target)) target = resolve_duplicate(h, s);
+  }
+  if (s.z_class == EOS_) {
+    res_.targets.push_back(kEos);
+    res_.eos = true;
+    res_.stop_reason = "eos";
+    return false;
+  }
+  if (target == int32_t(res_.mesh.V.size())) {
+    vertex_of_position_.emplace(position_key(s.q, Q_), target);
+    res_.mesh.V.push_back(s.q);
+  }
+  const size_t faces_before = dec_.faces().size();
+  if (!dec_.push(target)) {
+    res_.stop_reason = "decoder refused target: " + dec_.error();
+    return false;
+  }
+  res_.targets.push_back(target);
+  for (size_t f = faces_before; f < dec_.faces().size(); ++f) face_keys_.insert(cyclic_key(dec_.faces()[f]));
+  if (opt_.max_faces > 0 && int64_t(dec_.faces().size()) >= opt_.max_faces) {
+    res_.stop_reason = "max-faces";
+    return false;
+  }
+  return true;
+}
+
+void Generation::report(int64_t steps) const {
+  const double t = elapsed();
+  opt_.progress({steps, int64_t(dec_.faces().size()), int64_t(dec_.stack_size()), components_started_, t,
+                 double(steps) / std::max(1e-9, t)});
+}
+
+GenerateResult Generation::run() {
+  int64_t step = 0;
+  for (; step < max_steps_; ++step) {
+    res_.stop_reason = stop_before_step();
+    if (!res_.stop_reason.empty()) break;
+    if (!take_step(step)) {
+      ++step;  // the step ran
+      break;
+    }
+    if (opt_.progress && elapsed() - last_report_ > 0.5) {
+      last_report_ = elapsed();
+      report(step + 1);
+    }
+  }
+  res_.interrupted = res_.stop_reason == "interrupted";
+  if (res_.stop_reason.empty()) res_.stop_reason = "max-steps";
+  res_.steps = step;
+  res_.mesh.F = dec_.faces();
+  res_.seconds = elapsed();
+  if (opt_.progress) report(res_.steps);
+  return std::move(res_);
+}
+
 }  // namespace
 
 GenerateResult generate_mesh(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt) {
   torch::NoGradGuard no_grad;
-  const ModelConfig& cfg = model.config();
-  const int Q = int(cfg.num_classes()), STOP = Q, EOS = Q + 1;
-  const int top_k = opt.paper ? 5 : 10;
-  const int64_t max_steps = opt.max_steps > 0 ? std::min(opt.max_steps, cfg.max_seq_len) : cfg.max_seq_len;
-  if (points.dim() != 2 || points.size(1) != 3) fail("generate: points must be [N, 3], got {} dims", points.dim());
-  auto start = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
-
-  // prefix once
-  auto dev = model.dtype_probe().device();
-  auto dtype = model.dtype_probe().scalar_type();
-  auto prefix = model.prefix_from_latents(model.encode_points(points.unsqueeze(0).to(dev)));
-  const int64_t P = prefix.size(1);
-  KVCache cache;
-  cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + max_steps, torch::TensorOptions().dtype(dtype).device(dev));
-  model.decoder->prefill(cache, prefix);
-
-  GenerateResult res;
-  res.mesh.bits = cfg.quant_bits;
-  std::unordered_map<int64_t, int32_t> vertex_of_position;
-  std::unordered_set<uint64_t> face_keys;
-  TreeDecoder dec;
-  Rng rng(opt.seed);
-  double n_eos = 0;
-  bool first_component = true;
-  int32_t components_started = 0;
-  double last_report = 0;
-  auto i64 = torch::TensorOptions().dtype(torch::kLong);
-
-  auto position_key = [&](const IVec3& q) { return int64_t(q[0]) + int64_t(Q) * (int64_t(q[1]) + int64_t(Q) * q[2]); };
-  auto vertex_q = [&](int32_t id) -> IVec3 { return id >= 0 ? res.mesh.V[id] : IVec3{0, 0, 0}; };
-
-  // z, then y and x if z is a vertex class. `forbid` are z classes set to kForbidden.
-  auto sample_xyz = [&](const torch::Tensor& h, double temperature, const std::vector<int>& forbid) {
-    std::vector<float> lz = to_vector(model.logits_z(h));
-    Sampled s;
-    if (opt.greedy) {
-      for (int c : forbid) lz[c] = kForbidden;
-      s.z_class = choose_greedy()(lz, rng);
-    } else {
-      SamplerChain zc;
-      zc.transforms = {add_bias(EOS, n_eos), divide_by_temperature(temperature)};
-      if (!forbid.empty()) zc.transforms.push_back(set_value(forbid, kForbidden));
-      zc.transforms.push_back(keep_top_k(top_k));
-      // n_eos grows while EOS is among the top-k (computed on the same transformed logits)
-      auto t = lz;
-      for (auto& f : zc.transforms) f(t);
-      if (std::isfinite(t[EOS])) n_eos += 0.001;
-      zc.chooser = choose_eos_rule(EOS);
-      s.z_class = zc.chooser(t, rng);
-    }
-    if (s.z_class >= Q) return s;
-    SamplerChain yc;
-    if (opt.greedy) {
-      yc.chooser = choose_greedy();
-    } else {
-      yc.transforms = {divide_by_temperature(temperature), keep_top_k(top_k)};
-    }
-    auto zt = torch::full({1, 1}, int64_t(s.z_class), i64.device(dev));
-    int y = yc.sample(to_vector(model.logits_y(h, zt)), rng);
-    auto yt = torch::full({1, 1}, int64_t(y), i64.device(dev));
-    int x = yc.sample(to_vector(model.logits_x(h, zt, yt)), rng);
-    s.q = {x, y, s.z_class};
-    return s;
-  };
-
-  int64_t step = 0;
-  for (; step < max_steps; ++step) {
-    if (opt.interrupt && opt.interrupt->load()) {
-      res.interrupted = true;
-      res.stop_reason = "interrupted";
-      break;
-    }
-    if (dec.done()) {
-      res.stop_reason = "decoder done: " + dec.error();
-      break;
-    }
-    const auto phase = dec.phase();
-    if (phase == TreeDecoder::Phase::ExpectA) {
-      if (components_started > 0) n_eos += opt.n_eos_per_component, first_component = false;
-      ++components_started;
-    }
-    // input embedding for this position
-    const EdgeIn in = dec.next_input();
-    InputKind kind = in[0] < 0 ? InputKind::Sos : in[1] < 0 ? InputKind::Sos2 : InputKind::Edge;
-    IVec3 uq = vertex_q(in[0]), vq = vertex_q(in[1]);
-    auto kt = torch::full({1, 1}, int64_t(kind), i64);
-    auto ut = torch::tensor({int64_t(uq[0]), int64_t(uq[1]), int64_t(uq[2])}, i64).view({1, 1, 3});
-    auto vt = torch::tensor({int64_t(vq[0]), int64_t(vq[1]), int64_t(vq[2])}, i64).view({1, 1, 3});
-    auto pos = torch::full({1}, step, i64);
-    auto emb = model.embed_inputs(kt, ut, vt, pos);
-    auto h = model.decoder->step(cache, emb, P + step);
-
-    // temperature and masks by phase
-    double temperature = 1.0;
-    std::vector<int> forbid;
-    if (phase == TreeDecoder::Phase::Pop) {
-      temperature = stack_temperature(dec.stack_size(), opt.paper);
-    } else if (phase == TreeDecoder::Phase::ExpectC) {
-      forbid = {STOP};  // a component's first edge always gets a vertex
-    } else {
-      forbid = first_component ? std::vector<int>{STOP, EOS} : std::vector<int>{STOP};
-      if (phase == TreeDecoder::Phase::ExpectB && !first_component) forbid = {STOP};
-    }
-    Sampled s = sample_xyz(h, temperature, forbid);
-    if (s.z_class == EOS) {
-      res.targets.push_back(kEos);
-      res.eos = true;
-      res.stop_reason = "eos";
-      ++step;
-      break;
-    }
-    int32_t target = kStop;
-    if (s.z_class < Q) {
-      auto it = vertex_of_position.find(position_key(s.q));
-      target = it != vertex_of_position.end() ? it->second : int32_t(res.mesh.V.size());
-      if (phase == TreeDecoder::Phase::Pop && face_keys.count(cyclic_key(dec.candidate_face(target)))) {
-        if (dec.stack_size() > 0) {
-          target = kStop;  // duplicate face while the stack still has work: STOP
-        } else {
-          // empty stack: re-sample the same position at rising temperature; the cache slot
-          // of this step is unchanged (same input), so nothing needs rewriting
-          double tt = 0.5;
-          bool resolved = false;
-          for (int tries = 0; tries < opt.max_resamples && !resolved; ++tries, tt += 0.1) {
-            Sampled r = sample_xyz(h, tt, {});
-            if (r.z_class >= Q) {
-              if (r.z_class == EOS) s = r;
-              target = kStop;
-              resolved = true;
-              break;
-            }
-            auto jt = vertex_of_position.find(position_key(r.q));
-            int32_t t2 = jt != vertex_of_position.end() ? jt->second : int32_t(res.mesh.V.size());
-            if (!face_keys.count(cyclic_key(dec.candidate_face(t2)))) {
-              s = r;
-              target = t2;
-              resolved = true;
-            }
-          }
-          if (!resolved) target = kStop;
-          if (s.z_class == EOS) {
-            res.targets.push_back(kEos);
-            res.eos = true;
-            res.stop_reason = "eos";
-            ++step;
-            break;
-          }
-        }
-      }
-      if (target == int32_t(res.mesh.V.size())) {
-        vertex_of_position.emplace(position_key(s.q), target);
-        res.mesh.V.push_back(s.q);
-      }
-    }
-    const size_t faces_before = dec.faces().size();
-    if (!dec.push(target)) {
-      res.stop_reason = "decoder refused target: " + dec.error();
-      ++step;
-      break;
-    }
-    res.targets.push_back(target);
-    for (size_t f = faces_before; f < dec.faces().size(); ++f) face_keys.insert(cyclic_key(dec.faces()[f]));
-    if (opt.max_faces > 0 && int64_t(dec.faces().size()) >= opt.max_faces) {
-      res.stop_reason = "max-faces";
-      ++step;
-      break;
-    }
-    if (opt.progress && elapsed() - last_report > 0.5) {
-      last_report = elapsed();
-      GenerateProgress p{step + 1, int64_t(dec.faces().size()), int64_t(dec.stack_size()), components_started,
-                         last_report, double(step + 1) / std::max(1e-9, last_report)};
-      opt.progress(p);
-    }
-  }
-  if (res.stop_reason.empty()) res.stop_reason = "max-steps";
-  res.steps = step;
-  res.mesh.F = dec.faces();
-  res.seconds = elapsed();
-  if (opt.progress) {
-    opt.progress({res.steps, int64_t(res.mesh.F.size()), int64_t(dec.stack_size()), components_started, res.seconds,
-                  double(res.steps) / std::max(1e-9, res.seconds)});
-  }
-  return res;
+  return Generation(model, points, opt).run();
 }
 
 Mesh assemble_output(const QuantMesh& m) {
@@ -238,8 +273,7 @@ Mesh assemble_output(const QuantMesh& m) {
   std::vector<int32_t> canon(m.V.size());
   for (size_t i = 0; i < m.V.size(); ++i) {
     const auto& q = m.V[i];
-    int64_t key = q[0] + Q * (q[1] + Q * q[2]);
-    canon[i] = by_position.emplace(key, int32_t(i)).first->second;  // merge equal positions
+    canon[i] = by_position.emplace(position_key(q, Q), int32_t(i)).first->second;  // merge equal positions
   }
   std::unordered_set<uint64_t> seen;
   for (const Face& f0 : m.F) {

@@ -1,4 +1,4 @@
-// Sampler chain: logit transforms and choosers.
+// Sampler chain: logit transforms, choosers, and the chains built from SamplingParams.
 #include "treemesh/model/sampler.hpp"
 
 #include <algorithm>
@@ -38,28 +38,29 @@ int draw(const std::vector<float>& logits, Rng& rng) {
 }
 }  // namespace
 
-LogitTransform add_bias(int index, double bias) {
-  return [=](std::vector<float>& l) {
-    if (index >= 0 && index < int(l.size())) l[index] = float(double(l[index]) + bias);
+LogitTransform add_eos_bias(int eos) {
+  return [=](std::vector<float>& l, const DrawContext& ctx) {
+    if (eos >= 0 && eos < int(l.size())) l[eos] = float(double(l[eos]) + ctx.eos_bias);
   };
 }
 
-LogitTransform divide_by_temperature(double t) {
-  if (!(t > 0)) fail("sampler: temperature must be > 0, got {}", t);
-  return [=](std::vector<float>& l) {
+LogitTransform divide_by_temperature() {
+  return [](std::vector<float>& l, const DrawContext& ctx) {
+    const double t = ctx.temperature;
+    if (!(t > 0)) fail("sampler: temperature must be > 0, got {}", t);
     for (auto& x : l) x = float(double(x) / t);
   };
 }
 
-LogitTransform set_value(const std::vector<int>& indices, float value) {
-  return [=](std::vector<float>& l) {
-    for (int i : indices)
+LogitTransform set_forbidden(float value) {
+  return [=](std::vector<float>& l, const DrawContext& ctx) {
+    for (int i : ctx.forbid)
       if (i >= 0 && i < int(l.size())) l[i] = value;
   };
 }
 
 LogitTransform keep_top_k(int k) {
-  return [=](std::vector<float>& l) {
+  return [=](std::vector<float>& l, const DrawContext&) {
     if (k <= 0 || k >= int(l.size())) return;
     std::vector<int> order(l.size());
     std::iota(order.begin(), order.end(), 0);
@@ -91,9 +92,63 @@ Chooser choose_eos_rule(int eos) {
   };
 }
 
-int SamplerChain::sample(std::vector<float> logits, Rng& rng) const {
-  for (auto& t : transforms) t(logits);
-  return chooser(logits, rng);
+std::vector<float> SamplerChain::apply(std::vector<float> logits, const DrawContext& ctx) const {
+  for (auto& t : transforms) t(logits, ctx);
+  return logits;
+}
+
+int SamplerChain::sample(std::vector<float> logits, Rng& rng, const DrawContext& ctx) const {
+  return chooser(apply(std::move(logits), ctx), rng);
+}
+
+double TemperatureSchedule::at_pop(size_t stack_after_pop) const {
+  for (const Band& b : pop)
+    if (stack_after_pop < b.below) return b.temperature;
+  return pop_rest;
+}
+
+TemperatureSchedule TemperatureSchedule::constant(double t) { return {t, {}, t}; }
+
+SamplingParams SamplingParams::paper() {
+  SamplingParams p;
+  p.top_k = 5;
+  p.temperature.pop = {{10, 1.0}, {30, 0.4}};
+  p.temperature.pop_rest = 0.2;
+  return p;
+}
+
+void SamplingParams::validate() const {
+  auto positive = [](double t, const char* what) {
+    if (!(t > 0)) fail("sampling: {} must be > 0, got {}", what, t);
+  };
+  positive(temperature.start, "temperature at a component start");
+  for (const auto& b : temperature.pop) positive(b.temperature, "pop temperature");
+  positive(temperature.pop_rest, "pop temperature");
+  positive(resample_temperature, "re-sampling temperature");
+  if (top_k < 0) fail("sampling: top-k must be >= 0, got {}", top_k);
+  if (max_resamples < 0) fail("sampling: max re-samples must be >= 0, got {}", max_resamples);
+}
+
+SamplerChain z_chain(const SamplingParams& p, int eos, float forbidden) {
+  SamplerChain c;
+  if (p.greedy) {
+    c.transforms = {set_forbidden(forbidden)};
+    c.chooser = choose_greedy();
+  } else {
+    c.transforms = {add_eos_bias(eos), divide_by_temperature(), set_forbidden(forbidden), keep_top_k(p.top_k)};
+    c.chooser = choose_eos_rule(eos);
+  }
+  return c;
+}
+
+SamplerChain coordinate_chain(const SamplingParams& p) {
+  SamplerChain c;
+  if (p.greedy) {
+    c.chooser = choose_greedy();
+  } else {
+    c.transforms = {divide_by_temperature(), keep_top_k(p.top_k)};
+  }
+  return c;
 }
 
 }  // namespace treemesh

@@ -1,18 +1,15 @@
-// TreeMeshGPT modules: construction with the reference's key names, full forward with the
-// prefix mask, and single-position decoding against the KV cache.
+// TreeMeshGPT modules: construction with the reference's key names, and one decoder layer
+// path for the full forward (prefix mask), the KV-cache prefill and a decoding step.
 #include "treemesh/model/treemeshgpt.hpp"
 
 #include <cmath>
 #include <cstdlib>
-#include <thread>
+#include <limits>
 
 #include "treemesh/error.hpp"
 #include "treemesh/model/gemv.hpp"
 
 namespace treemesh {
-
-namespace F = torch::nn::functional;
-using torch::indexing::Slice;
 
 // ---- small pieces -------------------------------------------------------------------
 
@@ -45,13 +42,13 @@ torch::Tensor PointEmbedImpl::forward(const torch::Tensor& xyz) {
   return mlp->forward(feats.to(mlp->weight.scalar_type()));
 }
 
-CrossAttentionFnImpl::CrossAttentionFnImpl(int64_t dim) {
+CrossAttentionFnImpl::CrossAttentionFnImpl(int64_t d) : dim(d) {
   to_q = register_module("to_q", torch::nn::Linear(torch::nn::LinearOptions(dim, dim).bias(false)));
   to_kv = register_module("to_kv", torch::nn::Linear(torch::nn::LinearOptions(dim, 2 * dim).bias(false)));
   to_out = register_module("to_out", torch::nn::Linear(dim, dim));
 }
 
-CrossAttentionBlockImpl::CrossAttentionBlockImpl(int64_t d) : dim(d) {
+CrossAttentionBlockImpl::CrossAttentionBlockImpl(int64_t d) {
   norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
   norm_context = register_module("norm_context", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
   fn = register_module("fn", CrossAttentionFn(d));
@@ -63,12 +60,16 @@ static torch::Tensor layer_norm_fp32(torch::nn::LayerNorm& ln, const torch::Tens
   return y.to(ln->weight.scalar_type());
 }
 
-torch::Tensor CrossAttentionBlockImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
-  auto q = fn->to_q->forward(layer_norm_fp32(norm, queries));          // [B, M, C]
-  auto kv = fn->to_kv->forward(layer_norm_fp32(norm_context, context)).chunk(2, -1);
+torch::Tensor CrossAttentionFnImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
+  auto q = to_q->forward(queries);  // [B, M, C]
+  auto kv = to_kv->forward(context).chunk(2, -1);
   auto scores = torch::matmul(q, kv[0].transpose(-1, -2)).to(torch::kFloat) * (1.0 / std::sqrt(double(dim)));
-  auto attn = torch::softmax(scores, -1).to(q.scalar_type());          // [B, M, N]
-  return fn->to_out->forward(torch::matmul(attn, kv[1]));
+  auto attn = torch::softmax(scores, -1).to(q.scalar_type());  // [B, M, N]
+  return to_out->forward(torch::matmul(attn, kv[1]));
+}
+
+torch::Tensor CrossAttentionBlockImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
+  return fn->forward(layer_norm_fp32(norm, queries), layer_norm_fp32(norm_context, context));
 }
 
 GegluNetImpl::GegluNetImpl(int64_t dim, int64_t inner) {
@@ -87,15 +88,16 @@ static torch::Tensor glu_gelu(const torch::Tensor& projected) {
   return parts[0] * torch::gelu(parts[1]);
 }
 
-torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) {
-  auto h = fn->net->in->forward(layer_norm_fp32(norm, x));
-  return fn->net->out->forward(glu_gelu(h));
-}
+torch::Tensor GegluNetImpl::forward(const torch::Tensor& x) { return out->forward(glu_gelu(in->forward(x))); }
+
+torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) { return fn->forward(layer_norm_fp32(norm, x)); }
 
 ToLatentImpl::ToLatentImpl(int64_t dim, int64_t latent_dim) {
   norm = register_module("0", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
   proj = register_module("1", torch::nn::Linear(dim, latent_dim));
 }
+
+torch::Tensor ToLatentImpl::forward(const torch::Tensor& x) { return proj->forward(layer_norm_fp32(norm, x)); }
 
 CloudEncoderImpl::CloudEncoderImpl(const ModelConfig& c) {
   point_embed = register_module("point_embed", PointEmbed(c.point_width));
@@ -114,7 +116,7 @@ torch::Tensor CloudEncoderImpl::forward(const torch::Tensor& points) {
   auto q = Q.unsqueeze(0).expand({points.size(0), -1, -1});      // [B, M, C]
   auto x = cross_attn->forward(q, ctx) + q;
   x = cross_ff->forward(x) + x;
-  return to_latent->proj->forward(layer_norm_fp32(to_latent->norm, x));
+  return to_latent->forward(x);
 }
 
 SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd) : heads(h), head_dim(hd) {
@@ -123,98 +125,6 @@ SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd) : heads
   to_k = register_module("to_k", lin(dim, h * hd));
   to_v = register_module("to_v", lin(dim, h * hd));
   to_out = register_module("to_out", lin(h * hd, dim));
-}
-
-GluFeedForwardImpl::GluFeedForwardImpl(int64_t dim) {
-  glu = register_module("0", Glu(dim, 4 * dim));
-  out = register_module("2", torch::nn::Linear(4 * dim, dim));
-}
-
-torch::Tensor GluFeedForwardImpl::forward(const torch::Tensor& x) {
-  return out->forward(glu_gelu(glu->proj->forward(x)));
-}
-
-AttentionLayerImpl::AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim) {
-  norms = register_module("0", NormSlot(dim));
-  attn = register_module("1", SelfAttention(dim, heads, head_dim));
-}
-
-FeedForwardLayerImpl::FeedForwardLayerImpl(int64_t dim) {
-  norms = register_module("0", NormSlot(dim));
-  fn = register_module("1", FeedForwardFn(dim));
-}
-
-// ---- decoder ------------------------------------------------------------------------
-
-DecoderImpl::DecoderImpl(const ModelConfig& c) : heads(c.heads), head_dim(c.head_dim) {
-  layers = register_module("layers", torch::nn::ModuleList());
-  for (int64_t i = 0; i < c.depth; ++i) {
-    attn_layers.push_back(AttentionLayer(c.width, c.heads, c.head_dim));
-    ff_layers.push_back(FeedForwardLayer(c.width));
-    layers->push_back(attn_layers.back());
-    layers->push_back(ff_layers.back());
-  }
-  final_norm = register_module("final_norm", GammaNorm(c.width));
-}
-
-// [B, T, H*h] -> [B, H, T, h]
-static torch::Tensor split_heads(const torch::Tensor& t, int64_t heads) {
-  return t.view({t.size(0), t.size(1), heads, -1}).transpose(1, 2);
-}
-// [B, H, T, h] -> [B, T, H*h]
-static torch::Tensor merge_heads(const torch::Tensor& t) {
-  return t.transpose(1, 2).reshape({t.size(0), t.size(2), -1});
-}
-
-torch::Tensor DecoderImpl::forward(const torch::Tensor& input, int64_t prefix_len) {
-  const int64_t T = input.size(1);
-  auto idx = torch::arange(T, torch::TensorOptions().dtype(torch::kLong).device(input.device()));
-  // allowed(i, j) = j <= i or j < P: prefix rows see the prefix only, sequence rows see
-  // the prefix and the past.
-  auto allowed = (idx.unsqueeze(0) <= idx.unsqueeze(1)) | (idx.unsqueeze(0) < prefix_len);
-  auto blocked = allowed.logical_not();
-  const double scale = 1.0 / std::sqrt(double(head_dim));
-  auto x = input;
-  for (size_t l = 0; l < attn_layers.size(); ++l) {
-    auto& a = attn_layers[l]->attn;
-    auto h = attn_layers[l]->norms->norm->forward(x);
-    auto q = split_heads(a->to_q->forward(h), heads);
-    auto k = split_heads(a->to_k->forward(h), heads);
-    auto v = split_heads(a->to_v->forward(h), heads);
-    // attention in fp32: CPU bf16 batched matmul is a slow reference kernel in LibTorch 1.13
-    auto scores = torch::matmul(q.to(torch::kFloat), k.to(torch::kFloat).transpose(-1, -2)) * scale;
-    scores.masked_fill_(blocked, -std::numeric_limits<float>::infinity());
-    auto attn = torch::softmax(scores, -1);
-    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v.to(torch::kFloat))).to(x.scalar_type()));
-    auto& f = ff_layers[l];
-    x = x + f->fn->ff->forward(f->norms->norm->forward(x));
-  }
-  return final_norm->forward(x);
-}
-
-void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
-  const int64_t P = prefix.size(1);
-  if (prefix.size(0) != 1) fail("KV cache prefill: batch must be 1, got {}", prefix.size(0));
-  if (P > cache.capacity) fail("KV cache prefill: prefix {} exceeds capacity {}", P, cache.capacity);
-  const double scale = 1.0 / std::sqrt(double(head_dim));
-  auto x = prefix;
-  for (size_t l = 0; l < attn_layers.size(); ++l) {
-    auto& a = attn_layers[l]->attn;
-    auto h = attn_layers[l]->norms->norm->forward(x);
-    auto q = split_heads(a->to_q->forward(h), heads);
-    auto k = split_heads(a->to_k->forward(h), heads);
-    auto v = split_heads(a->to_v->forward(h), heads);
-    cache.k[l].narrow(2, 0, P).copy_(k);
-    cache.v[l].narrow(2, 0, P).copy_(v);
-    if (l + 1 == attn_layers.size()) break;  // the last layer's outputs are not needed
-    auto scores = torch::matmul(q.to(torch::kFloat), k.to(torch::kFloat).transpose(-1, -2)) * scale;
-    auto attn = torch::softmax(scores, -1);
-    x = x + a->to_out->forward(merge_heads(torch::matmul(attn, v.to(torch::kFloat))).to(x.scalar_type()));
-    auto& f = ff_layers[l];
-    x = x + f->fn->ff->forward(f->norms->norm->forward(x));
-  }
-  cache.prefix_len = P;
-  cache.length = P;
 }
 
 namespace {
@@ -237,7 +147,94 @@ bool fast_gemv_applies(const torch::nn::Linear& lin, const torch::Tensor& x) {
   return (W.scalar_type() == torch::kBFloat16 && gemv_available_bf16()) ||
          (W.scalar_type() == torch::kFloat && gemv_available_fp32());
 }
+
+// [B, T, H*h] -> [B, H, T, h]
+torch::Tensor split_heads(const torch::Tensor& t, int64_t heads) {
+  return t.view({t.size(0), t.size(1), heads, -1}).transpose(1, 2);
+}
+// [B, H, T, h] -> [B, T, H*h]
+torch::Tensor merge_heads(const torch::Tensor& t) { return t.transpose(1, 2).reshape({t.size(0), t.size(2), -1}); }
+
+// One query over cache slots [0, len) of a layer with the single-query kernels: q [1, H, 1, h]
+// -> [1, 1, H*h] fp32. [O(H len h)]
+torch::Tensor attend_one_cached(const torch::Tensor& K, const torch::Tensor& V, const torch::Tensor& q, int64_t len,
+                                float scale) {
+  const int64_t heads = K.size(1), capacity = K.size(2), width = K.size(3);
+  auto qf = q.to(torch::kFloat).contiguous();
+  auto out = torch::empty({1, 1, heads * width}, qf.options());
+  auto scratch = torch::empty({heads * len}, qf.options());
+  if (K.scalar_type() == torch::kBFloat16)
+    attend_one_bf16(reinterpret_cast<const uint16_t*>(K.data_ptr()), reinterpret_cast<const uint16_t*>(V.data_ptr()),
+                    qf.data_ptr<float>(), out.data_ptr<float>(), scratch.data_ptr<float>(), heads, capacity, len, width,
+                    scale, split_heads_evenly);
+  else
+    attend_one_fp32(K.data_ptr<float>(), V.data_ptr<float>(), qf.data_ptr<float>(), out.data_ptr<float>(),
+                    scratch.data_ptr<float>(), heads, capacity, len, width, scale, split_heads_evenly);
+  return out;
+}
+
+// blocked(i, j) for the T positions at slots [start, start + T) against slots [0, start + T):
+// not (j <= start + i or j < prefix_len). Prefix rows see the prefix only, sequence rows the
+// prefix and the past. Undefined for one position (the newest sees every slot). [O(T (start + T))]
+torch::Tensor blocked_mask(int64_t start, int64_t T, int64_t prefix_len, torch::Device device) {
+  if (T == 1) return {};
+  auto opt = torch::TensorOptions().dtype(torch::kLong).device(device);
+  auto rows = torch::arange(start, start + T, opt).unsqueeze(1), cols = torch::arange(start + T, opt).unsqueeze(0);
+  return ((cols <= rows) | (cols < prefix_len)).logical_not();
+}
 }  // namespace
+
+torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
+  const int64_t T = x.size(1);
+  const double scale = 1.0 / std::sqrt(double(head_dim));
+  auto qkv = decode_linears({&to_q, &to_k, &to_v}, x);  // one position: one parallel region
+  auto q = split_heads(qkv[0], heads);                  // [B, H, T, h]
+  auto keys = split_heads(qkv[1], heads), values = split_heads(qkv[2], heads);
+  int64_t len = T;  // keys attended to
+  if (at.cache) {
+    auto& K = at.cache->k[at.layer];
+    auto& V = at.cache->v[at.layer];
+    K.narrow(2, at.start, T).copy_(keys);
+    V.narrow(2, at.start, T).copy_(values);
+    len = at.start + T;
+    if (T == 1 && g_fast_gemv && x.device().is_cpu() && gemv_available_fp32())  // straight over the cache rows
+      return decode_linear(to_out, attend_one_cached(K, V, q, len, float(scale)).to(x.scalar_type()));
+    keys = K.narrow(2, 0, len);  // [1, H, len, h] views, no copy
+    values = V.narrow(2, 0, len);
+  }
+  // fp32 attention: CPU bf16 batched matmul is a slow reference kernel in LibTorch 1.13. A
+  // single query over a GPU cache stays at the cache's width (the bytes it reads each step).
+  const auto compute = at.cache && T == 1 && !x.device().is_cpu() ? keys.scalar_type() : torch::kFloat;
+  auto scores = torch::matmul(q.to(compute), keys.to(compute).transpose(-1, -2)) * scale;
+  if (blocked.defined()) scores.masked_fill_(blocked, -std::numeric_limits<float>::infinity());
+  auto attn = torch::softmax(scores.to(torch::kFloat), -1).to(compute);
+  return decode_linear(to_out, merge_heads(torch::matmul(attn, values.to(compute))).to(x.scalar_type()));
+}
+
+GluFeedForwardImpl::GluFeedForwardImpl(int64_t dim) {
+  glu = register_module("0", Glu(dim, 4 * dim));
+  out = register_module("2", torch::nn::Linear(4 * dim, dim));
+}
+
+torch::Tensor GluImpl::forward(const torch::Tensor& x) { return glu_gelu(decode_linear(proj, x)); }
+
+torch::Tensor GluFeedForwardImpl::forward(const torch::Tensor& x) { return decode_linear(out, glu->forward(x)); }
+
+AttentionLayerImpl::AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim) {
+  norms = register_module("0", NormSlot(dim));
+  attn = register_module("1", SelfAttention(dim, heads, head_dim));
+}
+
+torch::Tensor AttentionLayerImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
+  return attn->forward(norms->forward(x), blocked, at);
+}
+
+FeedForwardLayerImpl::FeedForwardLayerImpl(int64_t dim) {
+  norms = register_module("0", NormSlot(dim));
+  fn = register_module("1", FeedForwardFn(dim));
+}
+
+torch::Tensor FeedForwardLayerImpl::forward(const torch::Tensor& x) { return fn->forward(norms->forward(x)); }
 
 void set_fast_gemv(bool on) { g_fast_gemv = on; }
 bool fast_gemv_enabled() { return g_fast_gemv; }
@@ -266,57 +263,50 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
 
 torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x) { return decode_linears({&lin}, x)[0]; }
 
-torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& input, int64_t slot) {
-  if (slot < cache.prefix_len || slot >= cache.capacity)
-    fail("KV cache step: slot {} outside [{}, {})", slot, cache.prefix_len, cache.capacity);
+// ---- decoder ------------------------------------------------------------------------
+
+DecoderImpl::DecoderImpl(const ModelConfig& c) {
+  layers = register_module("layers", torch::nn::ModuleList());
+  for (int64_t i = 0; i < c.depth; ++i) {
+    attn_layers.push_back(AttentionLayer(c.width, c.heads, c.head_dim));
+    ff_layers.push_back(FeedForwardLayer(c.width));
+    layers->push_back(attn_layers.back());
+    layers->push_back(ff_layers.back());
+  }
+  final_norm = register_module("final_norm", GammaNorm(c.width));
+}
+
+torch::Tensor DecoderImpl::run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start) {
+  for (size_t l = 0; l < attn_layers.size(); ++l) {
+    x = x + attn_layers[l]->forward(x, blocked, {cache, l, start});
+    x = x + ff_layers[l]->forward(x);
+  }
+  return final_norm->forward(x);
+}
+
+torch::Tensor DecoderImpl::forward(const torch::Tensor& x, int64_t prefix_len) {
+  return run_layers(x, blocked_mask(0, x.size(1), prefix_len, x.device()), nullptr, 0);
+}
+
+void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
+  const int64_t P = prefix.size(1);
+  if (prefix.size(0) != 1) fail("KV cache prefill: batch must be 1, got {}", prefix.size(0));
+  if (P > cache.capacity) fail("KV cache prefill: prefix {} exceeds capacity {}", P, cache.capacity);
+  cache.prefix_len = P;
+  run_layers(prefix, blocked_mask(0, P, P, prefix.device()), &cache, 0);
+  cache.length = P;
+}
+
+torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& x, int64_t slot) {
+  const int64_t T = x.size(1);
+  if (x.size(0) != 1) fail("KV cache step: batch must be 1, got {}", x.size(0));
+  if (slot < cache.prefix_len || slot + T > cache.capacity)
+    fail("KV cache step: slots [{}, {}) outside [{}, {})", slot, slot + T, cache.prefix_len, cache.capacity);
   if (slot > cache.length)
     fail("KV cache step: slot {} skips unwritten slots (cache holds {})", slot, cache.length);
-  const double scale = 1.0 / std::sqrt(double(head_dim));
-  auto x = input;  // [1, 1, D]
-  for (size_t l = 0; l < attn_layers.size(); ++l) {
-    auto& a = attn_layers[l]->attn;
-    auto h = attn_layers[l]->norms->norm->forward(x);
-    auto qkv = decode_linears({&a->to_q, &a->to_k, &a->to_v}, h);  // one parallel region
-    auto q = qkv[0].view({1, heads, 1, head_dim});
-    auto k = qkv[1].view({1, heads, 1, head_dim});
-    auto v = qkv[2].view({1, heads, 1, head_dim});
-    cache.k[l].narrow(2, slot, 1).copy_(k);
-    cache.v[l].narrow(2, slot, 1).copy_(v);
-    torch::Tensor out;
-    const bool bf16_cache = cache.k[l].scalar_type() == torch::kBFloat16;
-    if (g_fast_gemv && x.device().is_cpu() && gemv_available_fp32()) {
-      // straight over the cache rows [0, slot]: no copies, no per-head matmul dispatch
-      auto qf = q.to(torch::kFloat).contiguous();
-      auto of = torch::empty({1, 1, heads * head_dim}, qf.options());
-      auto scratch = torch::empty({heads * (slot + 1)}, qf.options());
-      auto split = split_heads_evenly;
-      if (bf16_cache)
-        attend_one_bf16(reinterpret_cast<const uint16_t*>(cache.k[l].data_ptr()),
-                        reinterpret_cast<const uint16_t*>(cache.v[l].data_ptr()), qf.data_ptr<float>(),
-                        of.data_ptr<float>(), scratch.data_ptr<float>(), heads, cache.capacity, slot + 1, head_dim,
-                        float(scale), split);
-      else
-        attend_one_fp32(cache.k[l].data_ptr<float>(), cache.v[l].data_ptr<float>(), qf.data_ptr<float>(),
-                        of.data_ptr<float>(), scratch.data_ptr<float>(), heads, cache.capacity, slot + 1, head_dim,
-                        float(scale), split);
-      out = of.to(x.scalar_type());
-    } else {
-      auto keys = cache.k[l].narrow(2, 0, slot + 1);  // [1, H, slot+1, h] view, no copy
-      auto values = cache.v[l].narrow(2, 0, slot + 1);
-      // CPU bf16 batched matmul is a slow reference kernel in LibTorch 1.13: widen there
-      const auto compute = x.device().is_cpu() ? torch::kFloat : keys.scalar_type();
-      auto scores = torch::matmul(q.to(compute), keys.to(compute).transpose(-1, -2)) * scale;
-      out = torch::matmul(torch::softmax(scores.to(torch::kFloat), -1).to(compute), values.to(compute))
-                .reshape({1, 1, heads * head_dim})
-                .to(x.scalar_type());
-    }
-    x = x + decode_linear(a->to_out, out);
-    auto& f = ff_layers[l];
-    auto& ff = f->fn->ff;
-    x = x + decode_linear(ff->out, glu_gelu(decode_linear(ff->glu->proj, f->norms->norm->forward(x))));
-  }
-  cache.length = slot + 1;
-  return final_norm->forward(x);
+  auto h = run_layers(x, blocked_mask(slot, T, cache.prefix_len, x.device()), &cache, slot);
+  cache.length = slot + T;
+  return h;
 }
 
 // ---- whole model --------------------------------------------------------------------
@@ -427,36 +417,6 @@ void init_torch_threads() {
   int n = 2;
   if (const char* env = std::getenv("TREEMESH_THREADS")) n = std::max(1, std::atoi(env));
   at::set_num_threads(n);
-}
-
-// ---- KV cache -----------------------------------------------------------------------
-
-void KVCache::allocate(int64_t layers, int64_t heads, int64_t head_dim, int64_t capacity_slots,
-                       torch::TensorOptions options) {
-  k.clear();
-  v.clear();
-  // bf16 stays bf16 (the keys and values of a bf16 model are bf16 already, so this loses
-  // nothing and halves the bytes each step reads); anything else is held in fp32
-  if (c10::typeMetaToScalarType(options.dtype()) != torch::kBFloat16) options = options.dtype(torch::kFloat);
-  for (int64_t l = 0; l < layers; ++l) {
-    k.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));
-    v.push_back(torch::empty({1, heads, capacity_slots, head_dim}, options));
-  }
-  capacity = capacity_slots;
-  prefix_len = 0;
-  length = 0;
-}
-
-int64_t KVCache::bytes() const {
-  int64_t b = 0;
-  for (auto& t : k) b += t.numel() * int64_t(t.element_size());
-  for (auto& t : v) b += t.numel() * int64_t(t.element_size());
-  return b;
-}
-
-int64_t KVCache::bytes_read_at(int64_t slot) const {
-  if (k.empty()) return 0;
-  return 2 * int64_t(k.size()) * k[0].size(1) * (slot + 1) * k[0].size(3) * int64_t(k[0].element_size());
 }
 
 }  // namespace treemesh

@@ -240,6 +240,302 @@ std::string format_duration(double s) {
   return fmt::format("{}m{:02d}s", t / 60, t % 60);
 }
 
+// The run folder before step 1: created, rid of the temporary folders of a run killed while
+// saving a checkpoint, with this run's config.json. [O(files in checkpoints/)]
+void prepare_run_folder(const fs::path& out, const TrainConfig& cfg) {
+  fs::create_directories(out);
+  if (fs::exists(out / "checkpoints"))
+    for (auto& e : fs::directory_iterator(out / "checkpoints"))
+      if (e.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(e.path());
+  write_file_atomic((out / "config.json").string(), train_config_to_json(cfg));
+}
+
+// Weights only from cfg.init_weights (a warm start: the optimizer stays fresh). [O(parameters)]
+void copy_init_weights(const TrainConfig& cfg, TreeMeshGPT& model) {
+  LoadOptions lo;
+  lo.expect = &cfg.model;
+  auto init = load_model(cfg.init_weights, lo);
+  torch::NoGradGuard ng;
+  auto src = init.model->named_parameters(true);
+  for (auto& p : model->named_parameters(true)) p.value().copy_(src[p.key()]);
+}
+
+SampleOptions sample_options(const TrainConfig& cfg) {
+  SampleOptions so;
+  so.bits = cfg.model.quant_bits;
+  so.points = cfg.model.input_points;
+  so.augment = cfg.augment;
+  so.noise_probability = cfg.noise_probability;
+  so.max_faces = cfg.max_faces;
+  return so;
+}
+
+// The fixed validation samples, un-augmented, prepared once: rank r takes every world-th of
+// the first val_samples; a sample that fails to prepare is skipped with a note.
+// [O(val_samples / world) sample preparations]
+std::vector<TrainingExample> validation_examples(const TrainConfig& cfg, const TrainData& data, SampleOptions vo,
+                                                 int rank, int world) {
+  std::vector<TrainingExample> val;
+  if (!data.val || cfg.val_samples == 0) return val;
+  vo.augment = false;
+  const int64_t n = std::min<int64_t>(cfg.val_samples, int64_t(data.val_items.size()));
+  for (int64_t i = rank; i < n; i += world) {
+    try {
+      val.push_back(to_example(
+          prepare_sample(data.val->load(data.val_items[size_t(i)]), vo, mix_seed({cfg.seed, 0x7a1ull, uint64_t(i)}))));
+    } catch (const Error& e) {
+      if (rank == 0)
+        std::fprintf(stderr, "train: validation sample %s skipped: %s\n",
+                     data.val->name(data.val_items[size_t(i)]).c_str(), e.what());
+    }
+  }
+  return val;
+}
+
+// The samples of one optimizer step, as `accumulate` micro-batches of `batch`, and their
+// counts (positions, vertex positions, samples) that the loss weights need. [O(step samples)]
+std::vector<std::vector<TrainingExample>> gather_step(SampleLoader& loader, const TrainConfig& cfg, int64_t step,
+                                                      LossSums& counts) {
+  const int64_t per_step_local = cfg.batch * cfg.accumulate;
+  std::vector<std::vector<TrainingExample>> micro(size_t(cfg.accumulate));
+  for (int64_t m = 0; m < cfg.accumulate; ++m)
+    for (int64_t j = 0; j < cfg.batch; ++j) {
+      auto e = to_example(loader.get(step * per_step_local + m * cfg.batch + j));
+      int64_t pos = e.sequence.size(), vpos = 0;
+      for (int32_t t : e.sequence.targets) vpos += t >= 0;
+      counts.pos += double(pos), counts.vpos += double(vpos), counts.samples += 1;
+      micro[size_t(m)].push_back(std::move(e));
+    }
+  return micro;
+}
+
+// Sums the step's counts over the ranks, and with them the stop requests: a stop on one rank
+// must stop every rank at the same step, or the others would wait forever in the next
+// all-reduce. Returns the number of ranks that asked to stop. [O(1) + one all-reduce]
+double all_reduce_counts(ProcessGroup& group, LossSums& counts, bool stop_requested) {
+  std::vector<torch::Tensor> t{
+      torch::tensor({counts.pos, counts.vpos, counts.samples, stop_requested ? 1.0 : 0.0}, torch::kDouble)};
+  group.all_reduce_sum(t);
+  auto a = t[0].accessor<double, 1>();
+  counts.pos = a[0], counts.vpos = a[1], counts.samples = a[2];
+  return a[3];
+}
+
+// Forward and backward of each micro-batch, its loss sums divided by the whole step's counts
+// (all ranks): the gradient sum over micro-batches and ranks is then the combined batch's
+// gradient. Returns this rank's loss sums. [O(step samples * forward)]
+LossSums accumulate_gradients(TreeMeshGPT& model, const std::vector<std::vector<TrainingExample>>& micro,
+                              const LossSums& counts, const TrainConfig& cfg) {
+  LossSums sums;
+  for (auto& mb : micro) {
+    std::vector<const TrainingExample*> ptr;
+    for (auto& e : mb) ptr.push_back(&e);
+    auto batch = make_training_batch(ptr, cfg.model.quant_bits);
+    LossParts parts;
+    {
+      AutocastScope ac(cfg.bf16);
+      parts = training_forward(*model, batch);
+    }
+    auto loss = parts.z * (double(parts.positions) / std::max(1.0, counts.pos)) +
+                (parts.y + parts.x) * (double(parts.vertex_positions) / std::max(1.0, counts.vpos)) +
+                kLatentL2Weight * parts.latent_l2 * (double(mb.size()) / counts.samples);
+    loss.backward();
+    sums.add(parts, int64_t(mb.size()));
+  }
+  return sums;
+}
+
+// Every rank's gradients summed, through one flat buffer (one all-reduce). [O(parameters)]
+void all_reduce_gradients(ProcessGroup& group, const std::vector<torch::Tensor>& params) {
+  std::vector<torch::Tensor> grads;
+  for (auto& p : params)
+    if (p.grad().defined()) grads.push_back(p.grad());
+  std::vector<torch::Tensor> flat;
+  for (auto& g : grads) flat.push_back(g.reshape({-1}));
+  std::vector<torch::Tensor> v{torch::cat(flat)};
+  group.all_reduce_sum(v);
+  int64_t off = 0;
+  for (auto& g : grads) {
+    g.copy_(v[0].narrow(0, off, g.numel()).view_as(g));
+    off += g.numel();
+  }
+}
+
+// The gradient norm before clipping; clips to cfg.clip when it is > 0. [O(parameters)]
+double clip_gradients(const std::vector<torch::Tensor>& params, double clip) {
+  if (clip > 0) return torch::nn::utils::clip_grad_norm_(params, clip);
+  double sq = 0;
+  for (auto& p : params)
+    if (p.grad().defined()) sq += p.grad().pow(2).sum().item<double>();
+  return std::sqrt(sq);
+}
+
+// The progress line: this step's losses, the tokens/s of the last 20 steps, and the ETA from
+// the mean step time of this call. [O(1)]
+std::string progress_line(const TrainConfig& cfg, const TrainResult& result, const StepRecord& r, double elapsed,
+                          int64_t first_step) {
+  const double per = elapsed / double(r.step - first_step);
+  int64_t tok = 0;
+  double sec = 0;
+  for (size_t i = result.steps.size() > 20 ? result.steps.size() - 20 : 0; i < result.steps.size(); ++i)
+    tok += result.steps[i].tokens, sec += result.steps[i].seconds;
+  return fmt::format("step {}/{} loss {:.4f} (z {:.3f} y {:.3f} x {:.3f}) lr {:.2e} |g| {:.2f} {:.0f} tok/s ETA {}",
+                     r.step, cfg.steps, r.loss, r.z, r.y, r.x, r.lr, r.grad_norm, double(tok) / sec,
+                     format_duration(per * double(cfg.steps - r.step)));
+}
+
+// True once the mean loss of the last 10 steps is under cfg.stop_loss (> 0). [O(1)]
+bool reached_stop_loss(const TrainConfig& cfg, const TrainResult& result, bool lead) {
+  if (cfg.stop_loss <= 0 || result.steps.size() < 10) return false;
+  double mean = 0;
+  for (size_t i = result.steps.size() - 10; i < result.steps.size(); ++i) mean += result.steps[i].loss / 10;
+  if (mean < cfg.stop_loss && lead) std::fprintf(stderr, "\ntrain: mean loss of the last 10 steps %.4g < stop_loss\n", mean);
+  return mean < cfg.stop_loss;
+}
+
+// The model's initial weights from the run's seed, in training mode. [O(parameters)]
+TreeMeshGPT seeded_model(const TrainConfig& cfg) {
+  torch::manual_seed(cfg.seed);
+  TreeMeshGPT model(cfg.model);
+  model->train();
+  return model;
+}
+
+// One training call's state: the model and optimizer, the loader, the validation set, the
+// step reached and the records.
+struct TrainRun {
+  const TrainConfig& cfg;
+  const TrainData& data;
+  const fs::path out;
+  ProcessGroup* group;
+  const TrainHooks& hooks;
+  const int rank, world;
+  const bool lead;
+  TreeMeshGPT model;
+  std::vector<torch::Tensor> params;
+  torch::optim::AdamW opt;
+  int64_t step = 0, last_checkpoint = -1;
+  std::vector<TrainingExample> val;
+  TrainResult result;
+
+  TrainRun(const TrainConfig& c, const TrainData& d, const std::string& o, ProcessGroup* g, const TrainHooks& h)
+      : cfg(c),
+        data(d),
+        out(o),
+        group(g),
+        hooks(h),
+        rank(g ? g->rank() : 0),
+        world(g ? g->world() : 1),
+        lead(rank == 0),
+        model(seeded_model(c)),
+        params(model->parameters()),
+        opt(params, torch::optim::AdamWOptions(c.lr).betas({c.beta1, c.beta2}).weight_decay(c.weight_decay).eps(c.eps)) {}
+
+  // Resumed from the latest checkpoint, or warm-started from cfg.init_weights at step 0;
+  // every rank then holds rank 0's weights, and the log keeps the lines up to the step.
+  void restore(bool resume, const std::string& out_str) {
+    if (resume) {
+      const std::string ck = latest_checkpoint(out_str);
+      if (!ck.empty()) load_checkpoint(ck, model, opt, cfg, world, step);
+      else if (lead) std::fprintf(stderr, "train: %s has no checkpoint yet; starting at step 0\n", out_str.c_str());
+    }
+    if (step == 0 && !cfg.init_weights.empty()) {
+      copy_init_weights(cfg, model);
+      if (lead) std::fprintf(stderr, "train: starting from the weights in %s\n", cfg.init_weights.c_str());
+    }
+    if (group) {
+      std::vector<torch::Tensor> p;
+      for (auto& t : params) p.push_back(t.data());
+      group->broadcast(p);
+    }
+    if (lead) {
+      if (step == 0) fs::remove(out / "log.jsonl");
+      else truncate_log(out / "log.jsonl", step);
+    }
+  }
+
+  // The validation loss at `at_step` over every rank's share, logged and recorded.
+  // [O(val samples * forward)]
+  void validate_at(int64_t at_step) {
+    if (!data.val || cfg.val_samples == 0) return;
+    torch::NoGradGuard ng;
+    model->eval();
+    LossSums s;
+    for (size_t i = 0; i < val.size(); i += size_t(cfg.batch)) {
+      std::vector<const TrainingExample*> ptr;
+      for (size_t j = i; j < std::min(val.size(), i + size_t(cfg.batch)); ++j) ptr.push_back(&val[j]);
+      auto batch = make_training_batch(ptr, cfg.model.quant_bits);
+      AutocastScope ac(cfg.bf16);
+      s.add(training_forward(*model, batch), int64_t(ptr.size()));
+    }
+    model->train();
+    s.all_reduce(group);
+    ValRecord vr;
+    vr.step = at_step;
+    vr.z = s.mz(), vr.y = s.my(), vr.x = s.mx(), vr.loss = s.ce(), vr.samples = int64_t(s.samples);
+    if (vr.samples == 0) return;
+    if (lead) {
+      std::ofstream(out / "log.jsonl", std::ios::app) << val_json(vr).dump() << "\n";
+      if (cfg.progress)
+        std::fprintf(stderr, "\nval  step %lld: loss %.4f (z %.4f y %.4f x %.4f) on %lld samples\n",
+                     (long long)at_step, vr.loss, vr.z, vr.y, vr.x, (long long)vr.samples);
+    }
+    result.vals.push_back(vr);
+    if (hooks.on_val) hooks.on_val(vr);
+  }
+
+  void checkpoint() {
+    last_checkpoint = step;
+    if (lead) {
+      save_checkpoint(out, step, model, opt, cfg, world);
+      write_plot(out);
+      result.checkpoint = (out / "checkpoints" / pad_step(step)).string();
+    }
+    if (group) group->barrier();
+  }
+
+  // One optimizer step on the loader's samples; false (nothing done) when a rank asked to
+  // stop. [O(step samples * (forward + backward)) + parameters]
+  bool optimizer_step(SampleLoader& loader, bool stop_requested, StepRecord& r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double wait0 = loader.wait_seconds();
+    // the whole step's samples first: the loss weights need the step's counts
+    LossSums counts;
+    auto micro = gather_step(loader, cfg, step, counts);
+    if (group) {
+      const double stops = all_reduce_counts(*group, counts, stop_requested);
+      if (stops > 0) {
+        if (lead)
+          std::fprintf(stderr, "\ntrain: stop requested on %g rank(s); all ranks stop at step %lld\n", stops,
+                       (long long)step);
+        return false;
+      }
+    }
+    const double lr = learning_rate(cfg, step);
+    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
+    opt.zero_grad();
+    LossSums sums = accumulate_gradients(model, micro, counts, cfg);
+    if (group) {
+      all_reduce_gradients(*group, params);
+      sums.all_reduce(group);
+    }
+    const double grad_norm = clip_gradients(params, cfg.clip);
+    opt.step();
+    ++step;
+    r.step = step;
+    r.z = sums.mz(), r.y = sums.my(), r.x = sums.mx();
+    r.latent_l2 = sums.latent / std::max(1.0, sums.samples);
+    r.loss = r.z + r.y + r.x;
+    r.lr = lr;
+    r.grad_norm = grad_norm;
+    r.tokens = int64_t(sums.pos);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.tokens_per_s = double(r.tokens) / std::max(1e-9, r.seconds);
+    r.wait_seconds = loader.wait_seconds() - wait0;
+    return true;
+  }
+};
+
 }  // namespace
 
 TrainConfig read_run_config(const std::string& out) {
@@ -263,254 +559,53 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
                         ProcessGroup* group, const TrainHooks& hooks) {
   validate(cfg);
   if (!data.train || data.train_items.empty()) fail("train: no training samples");
-  const fs::path out(out_str);
-  const int rank = group ? group->rank() : 0, world = group ? group->world() : 1;
-  const bool lead = rank == 0;
   at::set_num_threads(cfg.threads);
-  if (lead) {
-    fs::create_directories(out);
-    // leftovers of a run killed while saving a checkpoint
-    if (fs::exists(out / "checkpoints"))
-      for (auto& e : fs::directory_iterator(out / "checkpoints"))
-        if (e.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(e.path());
-    write_file_atomic((out / "config.json").string(), train_config_to_json(cfg));
-  }
+  if (!group || group->rank() == 0) prepare_run_folder(out_str, cfg);
+  TrainRun run(cfg, data, out_str, group, hooks);
+  run.restore(resume, out_str);
 
-  torch::manual_seed(cfg.seed);
-  TreeMeshGPT model(cfg.model);
-  model->train();
-  std::vector<torch::Tensor> params = model->parameters();
-  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(cfg.lr)
-                                      .betas({cfg.beta1, cfg.beta2})
-                                      .weight_decay(cfg.weight_decay)
-                                      .eps(cfg.eps));
-  int64_t step = 0;
-  if (resume) {
-    const std::string ck = latest_checkpoint(out_str);
-    if (!ck.empty()) load_checkpoint(ck, model, opt, cfg, world, step);
-    else if (lead) std::fprintf(stderr, "train: %s has no checkpoint yet; starting at step 0\n", out_str.c_str());
-  }
-  if (step == 0 && !cfg.init_weights.empty()) {  // warm start: weights only, fresh optimizer
-    LoadOptions lo;
-    lo.expect = &cfg.model;
-    auto init = load_model(cfg.init_weights, lo);
-    torch::NoGradGuard ng;
-    auto src = init.model->named_parameters(true);
-    for (auto& p : model->named_parameters(true)) p.value().copy_(src[p.key()]);
-    if (lead) std::fprintf(stderr, "train: starting from the weights in %s\n", cfg.init_weights.c_str());
-  }
-  if (group) {  // every rank starts from rank 0's weights
-    std::vector<torch::Tensor> p;
-    for (auto& t : params) p.push_back(t.data());
-    group->broadcast(p);
-  }
-  if (lead) {
-    if (step == 0) fs::remove(out / "log.jsonl");
-    else truncate_log(out / "log.jsonl", step);
-  }
-
-  SampleOptions so;
-  so.bits = cfg.model.quant_bits;
-  so.points = cfg.model.input_points;
-  so.augment = cfg.augment;
-  so.noise_probability = cfg.noise_probability;
-  so.max_faces = cfg.max_faces;
-  const int64_t per_step_local = cfg.batch * cfg.accumulate;
-  SampleLoader loader(*data.train, data.train_items, so, cfg.seed, cfg.loader_threads, cfg.prefetch, rank, world,
-                      cfg.batch);
-  loader.start_at(step * per_step_local);
-
-  // Validation samples: fixed, un-augmented, prepared once; rank r takes every world-th.
-  std::vector<TrainingExample> val;
-  if (data.val && cfg.val_samples > 0) {
-    SampleOptions vo = so;
-    vo.augment = false;
-    const int64_t n = std::min<int64_t>(cfg.val_samples, int64_t(data.val_items.size()));
-    for (int64_t i = rank; i < n; i += world) {
-      try {
-        val.push_back(to_example(prepare_sample(data.val->load(data.val_items[size_t(i)]), vo,
-                                                mix_seed({cfg.seed, 0x7a1ull, uint64_t(i)}))));
-      } catch (const Error& e) {
-        if (lead) std::fprintf(stderr, "train: validation sample %s skipped: %s\n",
-                               data.val->name(data.val_items[size_t(i)]).c_str(), e.what());
-      }
-    }
-  }
-  TrainResult result;
-  auto run_validation = [&](int64_t at_step) {
-    ValRecord vr;
-    vr.step = at_step;
-    if (!data.val || cfg.val_samples == 0) return;
-    torch::NoGradGuard ng;
-    model->eval();
-    LossSums s;
-    for (size_t i = 0; i < val.size(); i += size_t(cfg.batch)) {
-      std::vector<const TrainingExample*> ptr;
-      for (size_t j = i; j < std::min(val.size(), i + size_t(cfg.batch)); ++j) ptr.push_back(&val[j]);
-      auto batch = make_training_batch(ptr, cfg.model.quant_bits);
-      AutocastScope ac(cfg.bf16);
-      s.add(training_forward(*model, batch), int64_t(ptr.size()));
-    }
-    model->train();
-    s.all_reduce(group);
-    vr.z = s.mz(), vr.y = s.my(), vr.x = s.mx(), vr.loss = s.ce(), vr.samples = int64_t(s.samples);
-    if (vr.samples == 0) return;
-    if (lead) {
-      std::ofstream(out / "log.jsonl", std::ios::app) << val_json(vr).dump() << "\n";
-      if (cfg.progress)
-        std::fprintf(stderr, "\nval  step %lld: loss %.4f (z %.4f y %.4f x %.4f) on %lld samples\n",
-                   (long long)at_step, vr.loss, vr.z, vr.y, vr.x, (long long)vr.samples);
-    }
-    result.vals.push_back(vr);
-    if (hooks.on_val) hooks.on_val(vr);
-  };
+  const SampleOptions so = sample_options(cfg);
+  SampleLoader loader(*data.train, data.train_items, so, cfg.seed, cfg.loader_threads, cfg.prefetch, run.rank,
+                      run.world, cfg.batch);
+  loader.start_at(run.step * cfg.batch * cfg.accumulate);
+  run.val = validation_examples(cfg, data, so, run.rank, run.world);
 
   const bool tty = ::isatty(fileno(stderr));
   const auto t_start = std::chrono::steady_clock::now();
-  const int64_t first_step = step;
-  int64_t calls = 0, last_checkpoint = -1;
-  auto checkpoint = [&]() {
-    last_checkpoint = step;
-    if (lead) {
-      save_checkpoint(out, step, model, opt, cfg, world);
-      write_plot(out);
-      result.checkpoint = (out / "checkpoints" / pad_step(step)).string();
-    }
-    if (group) group->barrier();
-  };
-
+  const int64_t first_step = run.step;
+  int64_t calls = 0;
   bool converged = false;
-  while (step < cfg.steps && !converged) {
-    // A stop request (Ctrl-C, SIGTERM) on one rank must stop every rank at the same step, or
-    // the others would wait forever in the next all-reduce: with a group it travels with the
-    // step's counts below.
+  TrainResult& result = run.result;
+  while (run.step < cfg.steps && !converged) {
+    // with a group, a stop request travels with the step's counts (optimizer_step)
     const bool stop_requested = hooks.interrupt && hooks.interrupt->load();
     if (stop_requested && !group) break;
     if (hooks.stop_after > 0 && calls >= hooks.stop_after) break;
-    const auto t0 = std::chrono::steady_clock::now();
-    const double wait0 = loader.wait_seconds();
-    // Gather the whole step's samples first: the loss weights need the step's counts.
-    std::vector<std::vector<TrainingExample>> micro(size_t(cfg.accumulate));
-    LossSums counts;
-    for (int64_t m = 0; m < cfg.accumulate; ++m)
-      for (int64_t j = 0; j < cfg.batch; ++j) {
-        auto e = to_example(loader.get(step * per_step_local + m * cfg.batch + j));
-        int64_t pos = e.sequence.size(), vpos = 0;
-        for (int32_t t : e.sequence.targets) vpos += t >= 0;
-        counts.pos += double(pos), counts.vpos += double(vpos), counts.samples += 1;
-        micro[size_t(m)].push_back(std::move(e));
-      }
-    if (group) {
-      std::vector<torch::Tensor> t{
-          torch::tensor({counts.pos, counts.vpos, counts.samples, stop_requested ? 1.0 : 0.0}, torch::kDouble)};
-      group->all_reduce_sum(t);
-      auto a = t[0].accessor<double, 1>();
-      counts.pos = a[0], counts.vpos = a[1], counts.samples = a[2];
-      if (a[3] > 0) {
-        if (lead) std::fprintf(stderr, "\ntrain: stop requested on %g rank(s); all ranks stop at step %lld\n", a[3],
-                               (long long)step);
-        break;
-      }
-    }
-    const double lr = learning_rate(cfg, step);
-    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
-    opt.zero_grad();
-    LossSums sums;
-    for (auto& mb : micro) {
-      std::vector<const TrainingExample*> ptr;
-      for (auto& e : mb) ptr.push_back(&e);
-      auto batch = make_training_batch(ptr, cfg.model.quant_bits);
-      LossParts parts;
-      {
-        AutocastScope ac(cfg.bf16);
-        parts = training_forward(*model, batch);
-      }
-      // Sums over this micro-batch divided by the whole step's counts (all ranks): the
-      // gradient sum over micro-batches and ranks is then the combined batch's gradient.
-      auto loss = parts.z * (double(parts.positions) / std::max(1.0, counts.pos)) +
-                  (parts.y + parts.x) * (double(parts.vertex_positions) / std::max(1.0, counts.vpos)) +
-                  kLatentL2Weight * parts.latent_l2 * (double(mb.size()) / counts.samples);
-      loss.backward();
-      sums.add(parts, int64_t(mb.size()));
-    }
-    if (group) {
-      std::vector<torch::Tensor> grads;
-      for (auto& p : params)
-        if (p.grad().defined()) grads.push_back(p.grad());
-      auto flat = torch::cat([&] {
-        std::vector<torch::Tensor> f;
-        for (auto& g : grads) f.push_back(g.reshape({-1}));
-        return f;
-      }());
-      std::vector<torch::Tensor> v{flat};
-      group->all_reduce_sum(v);
-      int64_t off = 0;
-      for (auto& g : grads) {
-        g.copy_(v[0].narrow(0, off, g.numel()).view_as(g));
-        off += g.numel();
-      }
-      sums.all_reduce(group);
-    }
-    double grad_norm;
-    if (cfg.clip > 0) {
-      grad_norm = torch::nn::utils::clip_grad_norm_(params, cfg.clip);
-    } else {
-      double sq = 0;
-      for (auto& p : params)
-        if (p.grad().defined()) sq += p.grad().pow(2).sum().item<double>();
-      grad_norm = std::sqrt(sq);
-    }
-    opt.step();
-    ++step, ++calls;
-
     StepRecord r;
-    r.step = step;
-    r.z = sums.mz(), r.y = sums.my(), r.x = sums.mx();
-    r.latent_l2 = sums.latent / std::max(1.0, sums.samples);
-    r.loss = r.z + r.y + r.x;
-    r.lr = lr;
-    r.grad_norm = grad_norm;
-    r.tokens = int64_t(sums.pos);
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    r.tokens_per_s = double(r.tokens) / std::max(1e-9, r.seconds);
-    r.wait_seconds = loader.wait_seconds() - wait0;
+    if (!run.optimizer_step(loader, stop_requested, r)) break;
+    ++calls;
     result.steps.push_back(r);
     if (hooks.on_step) hooks.on_step(r);
-    if (lead) {
-      std::ofstream(out / "log.jsonl", std::ios::app) << step_json(r).dump() << "\n";
+    if (run.lead) {
+      std::ofstream(run.out / "log.jsonl", std::ios::app) << step_json(r).dump() << "\n";
       if (cfg.progress) {
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-        const double per = elapsed / double(step - first_step);
-        int64_t tok = 0;
-        double sec = 0;
-        for (size_t i = result.steps.size() > 20 ? result.steps.size() - 20 : 0; i < result.steps.size(); ++i)
-          tok += result.steps[i].tokens, sec += result.steps[i].seconds;
-        std::string line = fmt::format("step {}/{} loss {:.4f} (z {:.3f} y {:.3f} x {:.3f}) lr {:.2e} |g| {:.2f} "
-                                       "{:.0f} tok/s ETA {}",
-                                       step, cfg.steps, r.loss, r.z, r.y, r.x, lr, grad_norm, double(tok) / sec,
-                                       format_duration(per * double(cfg.steps - step)));
+        const std::string line = progress_line(cfg, result, r, elapsed, first_step);
         if (tty) std::fprintf(stderr, "\r%s\033[K", line.c_str());
-        else if (step % 10 == 0 || step == cfg.steps) std::fprintf(stderr, "%s\n", line.c_str());
+        else if (r.step % 10 == 0 || r.step == cfg.steps) std::fprintf(stderr, "%s\n", line.c_str());
       }
     }
-    if (step % cfg.val_every == 0 || step == cfg.steps) {
-      run_validation(step);
-    }
-    if (cfg.stop_loss > 0 && result.steps.size() >= 10) {
-      double mean = 0;
-      for (size_t i = result.steps.size() - 10; i < result.steps.size(); ++i) mean += result.steps[i].loss / 10;
-      converged = mean < cfg.stop_loss;
-      if (converged && lead) std::fprintf(stderr, "\ntrain: mean loss of the last 10 steps %.4g < stop_loss\n", mean);
-    }
-    if (step % cfg.checkpoint_every == 0 || step == cfg.steps) checkpoint();
+    if (run.step % cfg.val_every == 0 || run.step == cfg.steps) run.validate_at(run.step);
+    converged = reached_stop_loss(cfg, result, run.lead);
+    if (run.step % cfg.checkpoint_every == 0 || run.step == cfg.steps) run.checkpoint();
   }
   result.converged = converged;
   // stopped between intervals (interrupt, stop_after): keep what was done
-  if (step > first_step && last_checkpoint != step) checkpoint();
-  if (lead && tty && cfg.progress) std::fprintf(stderr, "\n");
-  result.step = step;
-  result.finished = step >= cfg.steps;
-  return result;
+  if (run.step > first_step && run.last_checkpoint != run.step) run.checkpoint();
+  if (run.lead && tty && cfg.progress) std::fprintf(stderr, "\n");
+  result.step = run.step;
+  result.finished = run.step >= cfg.steps;
+  return std::move(result);
 }
 
 }  // namespace treemesh

@@ -1,5 +1,11 @@
 // Generation: deterministic for a seed, valid output, sampler rules.
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "treemesh/error.hpp"
 #include "treemesh/model/generate.hpp"
@@ -53,7 +59,7 @@ TEST(ModelGenerate, GreedyIsDeterministicAndInterruptStops) {
   auto m = small_random_model(12);
   auto points = torch::rand({128, 3}) - 0.5;
   GenerateOptions o;
-  o.greedy = true;
+  o.sampling.greedy = true;
   o.max_steps = 60;
   o.seed = 1;
   auto a = generate_mesh(*m, points, o);
@@ -69,13 +75,57 @@ TEST(ModelGenerate, GreedyIsDeterministicAndInterruptStops) {
 
 TEST(ModelGenerate, MaxFacesStopsGeneration) {
   auto m = small_random_model(13);
+  const int64_t Q = m->config().num_classes();
+  {  // STOP and EOS never drawn: every pop adds a vertex, so faces keep coming
+    torch::NoGradGuard ng;
+    auto& bias = m->head_coord1->ptr<torch::nn::LinearImpl>(4)->bias;
+    bias[Q] = -1e4;
+    bias[Q + 1] = -1e4;
+  }
   auto points = torch::rand({128, 3}) - 0.5;
   GenerateOptions o;
+  o.max_steps = 120;
+  o.seed = 4;
+  auto free_run = generate_mesh(*m, points, o);
+  ASSERT_GT(free_run.mesh.F.size(), 3u) << "stopped by " << free_run.stop_reason;
   o.max_faces = 3;
-  o.max_steps = 400;
   auto r = generate_mesh(*m, points, o);
-  if (r.stop_reason == "max-faces") EXPECT_EQ(r.mesh.F.size(), 3u);
-  EXPECT_LE(r.mesh.F.size(), 3u);
+  EXPECT_EQ(r.stop_reason, "max-faces");
+  ASSERT_EQ(r.mesh.F.size(), 3u);
+  // the same draws up to the limit
+  EXPECT_EQ(r.mesh.F, std::vector<Face>(free_run.mesh.F.begin(), free_run.mesh.F.begin() + 3));
+  EXPECT_LT(r.steps, free_run.steps);
+}
+
+// The CLI's sampling options write into SamplingParams: --paper is top-k 5 wherever --top-k
+// stands, --top-k changes the draws, and out-of-range values are refused before loading.
+TEST(ModelGenerate, CliSamplingOptionsBindIntoTheParams) {
+  const std::string dir = ::testing::TempDir() + "cli_sampling_" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
+  auto generate = [&](const std::string& name, const std::string& extra) {
+    const std::string cmd = std::string(TREEMESH_CLI) + " generate " + TREEMESH_TEST_DATA +
+                            "/../../examples/objaverse_nut.obj -o " + dir + "/" + name +
+                            ".obj --model random:tiny:5 --max-steps 90 --seed 3 -q " + extra + " > /dev/null 2>&1";
+    return std::system(cmd.c_str());
+  };
+  auto read = [&](const std::string& name) {
+    std::ifstream f(dir + "/" + name + ".obj");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  ASSERT_EQ(generate("paper", "--paper"), 0);
+  ASSERT_EQ(generate("paper_k5_first", "--top-k 5 --paper"), 0);
+  ASSERT_EQ(generate("paper_k10", "--paper --top-k 10"), 0);
+  ASSERT_FALSE(read("paper").empty());
+  EXPECT_EQ(read("paper"), read("paper_k5_first"));
+  EXPECT_NE(read("paper"), read("paper_k10"));
+  ASSERT_EQ(generate("t1", "--temperature 1"), 0);
+  ASSERT_EQ(generate("t01", "--temperature 0.1"), 0);
+  EXPECT_NE(read("t1"), read("t01"));
+  EXPECT_NE(generate("bad_t", "--temperature 0"), 0);
+  EXPECT_NE(generate("bad_k", "--top-k -1"), 0);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(ModelSampler, EosRuleTopKAndTemperature) {
@@ -91,17 +141,61 @@ TEST(ModelSampler, EosRuleTopKAndTemperature) {
     int s = c.sample({0.f, 3.f, 1.f, 2.9f}, rng);
     EXPECT_TRUE(s == 1 || s == 3);
   }
-  // a tiny temperature makes sampling greedy
+  // a tiny temperature makes sampling greedy; the temperature comes with each draw
   SamplerChain cold;
-  cold.transforms = {divide_by_temperature(1e-3)};
-  for (int i = 0; i < 50; ++i) EXPECT_EQ(cold.sample({0.f, 1.f, 0.9f}, rng), 1);
-  EXPECT_THROW(divide_by_temperature(0), Error);
-  // reference temperature schedule
-  EXPECT_DOUBLE_EQ(stack_temperature(9, false), 0.7);
-  EXPECT_DOUBLE_EQ(stack_temperature(99, false), 0.5);
-  EXPECT_DOUBLE_EQ(stack_temperature(100, false), 0.2);
-  EXPECT_DOUBLE_EQ(stack_temperature(29, true), 0.4);
-  EXPECT_DOUBLE_EQ(stack_temperature(30, true), 0.2);
+  cold.transforms = {divide_by_temperature()};
+  for (int i = 0; i < 50; ++i) EXPECT_EQ(cold.sample({0.f, 1.f, 0.9f}, rng, {.temperature = 1e-3}), 1);
+  EXPECT_THROW(cold.sample({0.f, 1.f}, rng, {.temperature = 0}), Error);
+}
+
+TEST(ModelSampler, ChainsBuiltOnceReadEachDrawsContext) {
+  Rng rng(7);
+  const int eos = 3;
+  SamplerChain z = z_chain(SamplingParams{}, eos, -999.f);
+  // class 1 is forbidden at this draw, EOS is not the argmax: neither is ever drawn
+  for (int i = 0; i < 200; ++i) {
+    int s = z.sample({0.f, 5.f, 4.f, 2.f}, rng, {.forbid = {1}});
+    EXPECT_TRUE(s == 0 || s == 2) << s;
+  }
+  // the same chain with an EOS bias that makes EOS the argmax: EOS
+  EXPECT_EQ(z.sample({0.f, 5.f, 4.f, 2.f}, rng, {.eos_bias = 3.0, .forbid = {1}}), eos);
+  // greedy: the forbidden classes, then argmax, whatever the temperature
+  SamplingParams g;
+  g.greedy = true;
+  EXPECT_EQ(z_chain(g, eos, -999.f).sample({0.f, 5.f, 4.f, 2.f}, rng, {.temperature = 100, .forbid = {1}}), 2);
+  EXPECT_EQ(coordinate_chain(g).sample({0.f, 5.f, 4.f, 2.f}, rng, {.temperature = 100}), 1);
+  // top-k 1: y and x draw the argmax
+  SamplingParams k1;
+  k1.top_k = 1;
+  for (int i = 0; i < 50; ++i) EXPECT_EQ(coordinate_chain(k1).sample({0.f, 1.f, 3.f, 2.f}, rng), 2);
+}
+
+TEST(ModelSampler, TemperatureScheduleAndPresets) {
+  // the reference code's schedule, by the stack size after the pop
+  SamplingParams d;
+  EXPECT_DOUBLE_EQ(d.temperature.start, 1.0);
+  EXPECT_DOUBLE_EQ(d.temperature.at_pop(9), 0.7);
+  EXPECT_DOUBLE_EQ(d.temperature.at_pop(10), 0.5);
+  EXPECT_DOUBLE_EQ(d.temperature.at_pop(99), 0.5);
+  EXPECT_DOUBLE_EQ(d.temperature.at_pop(100), 0.2);
+  EXPECT_EQ(d.top_k, 10);
+  // the paper's
+  SamplingParams p = SamplingParams::paper();
+  EXPECT_EQ(p.top_k, 5);
+  EXPECT_DOUBLE_EQ(p.temperature.at_pop(9), 1.0);
+  EXPECT_DOUBLE_EQ(p.temperature.at_pop(29), 0.4);
+  EXPECT_DOUBLE_EQ(p.temperature.at_pop(30), 0.2);
+  EXPECT_DOUBLE_EQ(p.eos_bias_per_component, d.eos_bias_per_component);
+  // --temperature: one value everywhere
+  auto t = TemperatureSchedule::constant(0.3);
+  EXPECT_DOUBLE_EQ(t.start, 0.3);
+  EXPECT_DOUBLE_EQ(t.at_pop(0), 0.3);
+  EXPECT_DOUBLE_EQ(t.at_pop(1000), 0.3);
+  EXPECT_NO_THROW(d.validate());
+  d.top_k = -1;
+  EXPECT_THROW(d.validate(), Error);
+  p.temperature = TemperatureSchedule::constant(0);
+  EXPECT_THROW(p.validate(), Error);
 }
 
 }  // namespace

@@ -3,7 +3,6 @@
 
 #include "model_test_util.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/gemv.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh {
@@ -42,6 +41,11 @@ TEST(ModelKvCache, StepLogitsEqualFullForwardAtEveryPosition) {
   }
   EXPECT_LT(worst, 1e-4);
   EXPECT_EQ(cache.length, P + N);
+  // a step over several positions is the same path: the first 5, then the other N - 5 at once
+  auto first = m->decoder->step(cache, emb.narrow(1, 0, 5), P);
+  auto rest = m->decoder->step(cache, emb.narrow(1, 5, N - 5), P + 5);
+  EXPECT_LT((torch::cat({first, rest}, 1) - full).abs().max().item<double>(), 1e-4);
+  EXPECT_EQ(cache.length, P + N);
   // the prefix is independent of the sequence: prefix rows of the full forward equal a
   // prefix-only forward
   auto only = m->decoder->forward(prefix, P);
@@ -65,7 +69,7 @@ TEST(ModelKvCache, Bf16CacheEqualsFp32CacheForABf16Model) {
   const int64_t N = 24, P = prefix.size(1);
   auto inputs = torch::randn({1, N, cfg.width}).to(torch::kBFloat16);
   for (bool fast : {true, false}) {
-    set_fast_gemv(fast);
+    test::FastGemvScope scope(fast);
     KVCache c16, c32;
     c16.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(torch::kBFloat16));
     c32.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(torch::kFloat));
@@ -83,7 +87,6 @@ TEST(ModelKvCache, Bf16CacheEqualsFp32CacheForABf16Model) {
     EXPECT_GT(scale, 0.1);
     EXPECT_LT(worst, 1e-6 * (1 + scale)) << (fast ? "AVX-512 kernel" : "LibTorch fallback");
   }
-  set_fast_gemv(true);
 }
 
 TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {
@@ -98,66 +101,8 @@ TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 1, cfg.width}), 10), Error);
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 1, cfg.width}), 9), Error);  // skips slot 8
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 1, cfg.width}), 3), Error);  // a prefix slot
-}
-
-// The single-query attention kernels against LibTorch's softmax attention, for the head
-// widths with a register path (32, 64, 96, 128), one without (48), lengths that are not a
-// multiple of the 16-lane exp, and scores large enough to need the max shift.
-TEST(ModelGemv, AttendOneMatchesSoftmaxAttention) {
-  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512 on this CPU";
-  torch::manual_seed(6);
-  auto split = [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-    split_rows_openmp(rows, 2, 1, ctx, body);
-  };
-  for (int64_t width : {32, 48, 64, 96, 128})
-    for (int64_t len : {1, 17, 300}) {
-      const int64_t heads = 3, capacity = len + 5;
-      auto K = torch::randn({heads, capacity, width}) * 3, V = torch::randn({heads, capacity, width});
-      auto q = torch::randn({heads, width});
-      const float scale = 1.0f / std::sqrt(float(width));
-      auto want = torch::matmul(
-          torch::softmax(torch::matmul(q.unsqueeze(1), K.narrow(1, 0, len).transpose(1, 2)) * scale, -1),
-          V.narrow(1, 0, len)).squeeze(1);
-      auto out = torch::empty({heads, width}), scratch = torch::empty({heads * len});
-      attend_one_fp32(K.data_ptr<float>(), V.data_ptr<float>(), q.data_ptr<float>(), out.data_ptr<float>(),
-                      scratch.data_ptr<float>(), heads, capacity, len, width, scale, split);
-      EXPECT_LT((out - want).abs().max().item<double>(), 1e-5) << width << " " << len;
-      // bf16 cache: the same numbers as fp32 over the bf16-rounded keys and values
-      auto Kb = K.to(torch::kBFloat16), Vb = V.to(torch::kBFloat16);
-      auto want_b = torch::matmul(torch::softmax(torch::matmul(q.unsqueeze(1), Kb.to(torch::kFloat).narrow(1, 0, len)
-                                                                                .transpose(1, 2)) * scale, -1),
-                                  Vb.to(torch::kFloat).narrow(1, 0, len)).squeeze(1);
-      attend_one_bf16(reinterpret_cast<const uint16_t*>(Kb.data_ptr()), reinterpret_cast<const uint16_t*>(Vb.data_ptr()),
-                      q.data_ptr<float>(), out.data_ptr<float>(), scratch.data_ptr<float>(), heads, capacity, len,
-                      width, scale, split);
-      EXPECT_LT((out - want_b).abs().max().item<double>(), 1e-5) << "bf16 " << width << " " << len;
-    }
-}
-
-}  // namespace
-}  // namespace treemesh
-
-namespace treemesh {
-namespace {
-
-TEST(ModelGemv, DecodeLinearMatchesTorchLinear) {
-  torch::NoGradGuard ng;
-  torch::manual_seed(4);
-  for (auto [in, out] : {std::pair<int64_t, int64_t>{1024, 130}, {51, 7}, {96, 33}}) {
-    torch::nn::Linear lin(in, out);
-    auto x = torch::randn({1, 1, in});
-    auto want = lin->forward(x);
-    auto got = decode_linear(lin, x);
-    EXPECT_EQ(got.sizes(), want.sizes());
-    EXPECT_LT((got - want).abs().max().item<double>(), 1e-4) << in << "x" << out;
-    lin->to(torch::kBFloat16);
-    auto xb = x.to(torch::kBFloat16);
-    auto wantb = lin->forward(xb).to(torch::kFloat);
-    auto gotb = decode_linear(lin, xb).to(torch::kFloat);
-    EXPECT_EQ(gotb.scalar_type(), torch::kFloat);
-    // both accumulate in fp32 and round once to bf16: within a couple of bf16 ulps
-    EXPECT_LT((gotb - wantb).abs().max().item<double>(), 0.02 * (1.0 + wantb.abs().max().item<double>())) << in;
-  }
+  EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 3, cfg.width}), 8), Error);  // runs past the end
+  EXPECT_NO_THROW(m->decoder->step(cache, torch::randn({1, 2, cfg.width}), 8));
 }
 
 }  // namespace

@@ -10,6 +10,19 @@
 
 namespace treemesh::test {
 
+// Switches the decode GEMV kernels for a scope and restores the previous setting however
+// the scope ends (a failed ASSERT returns early).
+class FastGemvScope {
+ public:
+  explicit FastGemvScope(bool on) : previous_(fast_gemv_enabled()) { set_fast_gemv(on); }
+  ~FastGemvScope() { set_fast_gemv(previous_); }
+  FastGemvScope(const FastGemvScope&) = delete;
+  FastGemvScope& operator=(const FastGemvScope&) = delete;
+
+ private:
+  bool previous_;
+};
+
 inline std::string model_fixture(const std::string& name) { return std::string(TREEMESH_TEST_DATA) + "/model/" + name; }
 
 inline nlohmann::json read_json(const std::string& path) {

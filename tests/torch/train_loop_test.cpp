@@ -188,7 +188,22 @@ TEST(TrainLoop, ResumeRefusesAMismatchedCheckpoint) {
   fs::remove_all(dir);
 }
 
-// Runs the CLI with extra environment variables; returns its exit status.
+// Waits up to `seconds` for a child; one that is still running then is killed (and reaped)
+// so that a hung run fails the test instead of hanging the suite. True if it exited by itself.
+bool wait_or_kill(pid_t pid, int seconds, int* status) {
+  for (int i = 0; i < seconds * 10; ++i) {
+    if (::waitpid(pid, status, WNOHANG) == pid) return true;
+    ::usleep(100000);
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, status, 0);
+  return false;
+}
+
+constexpr int kCliSeconds = 300;  // a few training steps of a tiny model take seconds
+
+// Runs the CLI with extra environment variables; returns its exit status (-1: killed after
+// kCliSeconds, or not a normal exit).
 int run_cli(const std::vector<std::string>& args, const std::vector<std::string>& env, pid_t* pid_out = nullptr) {
   pid_t pid = ::fork();
   if (pid == 0) {
@@ -208,7 +223,7 @@ int run_cli(const std::vector<std::string>& args, const std::vector<std::string>
     return 0;
   }
   int st = 0;
-  ::waitpid(pid, &st, 0);
+  if (!wait_or_kill(pid, kCliSeconds, &st)) return -1;
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
@@ -227,27 +242,19 @@ TEST(TrainLoop, AStopOnOneRankStopsEveryRankAtTheSameStep) {
           {"RANK=0", "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1", port}, &p0);
   run_cli({"train", "--config", cfg_path, "--batch", "1", "--out", multi + "_rank1", "-q"},
           {"RANK=1", "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1", port}, &p1);
-  auto wait_for = [](pid_t pid, int seconds, int* status) {
-    for (int i = 0; i < seconds * 10; ++i) {
-      if (::waitpid(pid, status, WNOHANG) == pid) return true;
-      ::usleep(100000);
-    }
-    return false;
-  };
   bool started = false;
   for (int i = 0; i < 1200 && !started; ++i) {  // until rank 0 has logged 3 steps
     started = fs::exists(multi + "/log.jsonl") && read_log(multi).size() >= 3;
     if (!started) ::usleep(100000);
   }
-  ASSERT_TRUE(started) << "the two ranks did not start training";
-  ::kill(p1, SIGINT);
   int s0 = 0, s1 = 0;
-  const bool done1 = wait_for(p1, 120, &s1), done0 = wait_for(p0, 120, &s0);
-  if (!done0 || !done1) {
-    ::kill(p0, SIGKILL), ::kill(p1, SIGKILL);
-    ::waitpid(p0, &s0, 0), ::waitpid(p1, &s1, 0);
-    FAIL() << "a rank kept running after the other was interrupted";
+  if (!started) {
+    wait_or_kill(p0, 0, &s0), wait_or_kill(p1, 0, &s1);
+    FAIL() << "the two ranks did not start training";
   }
+  ::kill(p1, SIGINT);
+  const bool done1 = wait_or_kill(p1, 120, &s1), done0 = wait_or_kill(p0, 120, &s0);
+  if (!done0 || !done1) FAIL() << "a rank kept running after the other was interrupted";
   EXPECT_TRUE(WIFEXITED(s0) && WEXITSTATUS(s0) == 0);
   EXPECT_TRUE(WIFEXITED(s1) && WEXITSTATUS(s1) == 0);
   const int64_t logged = int64_t(read_log(multi).size());
@@ -279,8 +286,8 @@ TEST(TrainLoop, TwoProcessesMatchOneProcessWithTheCombinedBatch) {
   run_cli({"train", "--config", cfg_path, "--batch", "1", "--out", multi + "_rank1", "-q"},
           {"RANK=1", "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1", port}, &p1);
   int s0 = 0, s1 = 0;
-  ::waitpid(p0, &s0, 0);
-  ::waitpid(p1, &s1, 0);
+  const bool done0 = wait_or_kill(p0, kCliSeconds, &s0), done1 = wait_or_kill(p1, kCliSeconds, &s1);
+  ASSERT_TRUE(done0 && done1) << "a rank ran past " << kCliSeconds << " s and was killed";
   ASSERT_TRUE(WIFEXITED(s0) && WEXITSTATUS(s0) == 0);
   ASSERT_TRUE(WIFEXITED(s1) && WEXITSTATUS(s1) == 0);
   auto a = read_log(single), b = read_log(multi);

@@ -107,7 +107,7 @@ TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
     for (size_t p = 0; p < s.points.size(); ++p)
       for (int k = 0; k < 3; ++k) pts[int64_t(p)][k] = s.points[p][k];
     GenerateOptions go;
-    go.greedy = true;
+    go.sampling.greedy = true;
     go.max_steps = s.sequence.size() + 64;
     GenerateResult g = generate_mesh(*model, pts, go);
     EXPECT_EQ(g.stop_reason, "eos") << source->name(i);

@@ -26,7 +26,12 @@ struct GemvPart {
   void* y;
   int64_t out;
 };
+// On a CPU without the kernel's instructions this runs gemv_parts_reference (serially).
 void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split);
+// The definition the kernels are tested against, one scalar row at a time: y[r] = sum over i
+// in index order of W[r][i] x[i], in fp32, plus b[r]; bf16 widens W, b and x exactly and rounds
+// the sum once to bf16 (nearest even). [O(rows * in)]
+void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16);
 
 // A RowSplitter body over [0, rows) run as one contiguous range per thread, ranges made of
 // whole `align`-row units, in one OpenMP parallel region (LibTorch's at::parallel_for costs

@@ -11,6 +11,7 @@
 #include <torch/types.h>
 
 #include "treemesh/mesh/mesh.hpp"
+#include "treemesh/model/sampler.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh {
@@ -22,18 +23,12 @@ struct GenerateProgress {
 
 struct GenerateOptions {
   uint64_t seed = 0;
-  bool greedy = false;   // argmax everywhere (memorization checks); no EOS rule, no top-k
-  bool paper = false;    // paper settings: top-k 5, temperatures 1 / 0.4 / 0.2 at 10 / 30
-  double n_eos_per_component = 0.25;  // the reference demo's n
-  int64_t max_steps = 0;  // decoder positions; 0 = config.max_seq_len
-  int64_t max_faces = 0;  // stop once this many faces exist; 0 = no limit
-  int max_resamples = 64; // duplicate re-sampling tries with an empty stack before STOP
+  SamplingParams sampling;  // top-k, temperature schedule, EOS bias, greedy, re-sampling
+  int64_t max_steps = 0;    // decoder positions; 0 = config.max_seq_len
+  int64_t max_faces = 0;    // stop once this many faces exist; 0 = no limit
   std::function<void(const GenerateProgress&)> progress;  // called about twice a second
   const std::atomic<bool>* interrupt = nullptr;           // set -> stop, keep what exists
 };
-
-// The reference's temperature for a pop step with `stack_after_pop` entries left.
-double stack_temperature(size_t stack_after_pop, bool paper);
 
 struct GenerateResult {
   QuantMesh mesh;                 // vertices as predicted (unique grid positions), raw faces

@@ -27,6 +27,7 @@ TORCH_MODULE(GammaNorm);
 class NormSlotImpl : public torch::nn::Module {
  public:
   explicit NormSlotImpl(int64_t dim) : norm(register_module("0", GammaNorm(dim))) {}
+  torch::Tensor forward(const torch::Tensor& x) { return norm->forward(x); }  // [..., D] -> [..., D]
   GammaNorm norm;
 };
 TORCH_MODULE(NormSlot);
@@ -45,7 +46,11 @@ TORCH_MODULE(PointEmbed);
 class CrossAttentionFnImpl : public torch::nn::Module {
  public:
   explicit CrossAttentionFnImpl(int64_t dim);
+  // One head of width C: normed queries [B, M, C], normed context [B, N, C] -> [B, M, C].
+  // [O(B M N C + (M + N) C^2)]
+  torch::Tensor forward(const torch::Tensor& queries, const torch::Tensor& context);
   torch::nn::Linear to_q{nullptr}, to_kv{nullptr}, to_out{nullptr};
+  int64_t dim;
 };
 TORCH_MODULE(CrossAttentionFn);
 
@@ -56,7 +61,6 @@ class CrossAttentionBlockImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& queries, const torch::Tensor& context);
   torch::nn::LayerNorm norm{nullptr}, norm_context{nullptr};
   CrossAttentionFn fn{nullptr};
-  int64_t dim;
 };
 TORCH_MODULE(CrossAttentionBlock);
 
@@ -64,6 +68,7 @@ TORCH_MODULE(CrossAttentionBlock);
 class GegluNetImpl : public torch::nn::Module {
  public:
   GegluNetImpl(int64_t dim, int64_t inner);
+  torch::Tensor forward(const torch::Tensor& x);  // [.., C] -> [.., C]
   torch::nn::Linear in{nullptr}, out{nullptr};
 };
 TORCH_MODULE(GegluNet);
@@ -71,6 +76,7 @@ TORCH_MODULE(GegluNet);
 class GegluFnImpl : public torch::nn::Module {
  public:
   explicit GegluFnImpl(int64_t dim) : net(register_module("net", GegluNet(dim, 4 * dim))) {}
+  torch::Tensor forward(const torch::Tensor& x) { return net->forward(x); }
   GegluNet net;
 };
 TORCH_MODULE(GegluFn);
@@ -88,6 +94,7 @@ TORCH_MODULE(FeedForwardBlock);
 class ToLatentImpl : public torch::nn::Module {
  public:
   ToLatentImpl(int64_t dim, int64_t latent_dim);
+  torch::Tensor forward(const torch::Tensor& x);  // [.., C] -> [.., latent_dim]
   torch::nn::LayerNorm norm{nullptr};
   torch::nn::Linear proj{nullptr};
 };
@@ -106,10 +113,25 @@ class CloudEncoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(CloudEncoder);
 
+// Where one call of a decoder attention layer keeps its keys and values: layer `layer` of a
+// KV cache, the call's T positions at slots [start, start + T) and attending to slots
+// [0, start + T); or no cache (the full forward: the keys and values are the call's own).
+struct CacheSlots {
+  KVCache* cache = nullptr;
+  size_t layer = 0;
+  int64_t start = 0;
+};
+
 // Decoder self-attention (keys to_q, to_k, to_v, to_out; no biases).
 class SelfAttentionImpl : public torch::nn::Module {
  public:
   SelfAttentionImpl(int64_t dim, int64_t heads, int64_t head_dim);
+  // Normed x [B, T, D] -> [B, T, D] (no residual). blocked [T, keys] true where a position
+  // may not attend, or undefined (everything visible). With a cache (B = 1) the call's keys
+  // and values are written to its slots first and attention runs over the cache; one
+  // position on the CPU goes through the GEMV and single-query kernels (gemv.hpp).
+  // [O(B T (D^2 + keys D))]
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at = {});
   torch::nn::Linear to_q{nullptr}, to_k{nullptr}, to_v{nullptr}, to_out{nullptr};
   int64_t heads, head_dim;
 };
@@ -119,6 +141,7 @@ TORCH_MODULE(SelfAttention);
 class GluImpl : public torch::nn::Module {
  public:
   GluImpl(int64_t dim, int64_t inner) : proj(register_module("proj", torch::nn::Linear(dim, 2 * inner))) {}
+  torch::Tensor forward(const torch::Tensor& x);  // [.., D] -> [.., 4D]
   torch::nn::Linear proj;
 };
 TORCH_MODULE(Glu);
@@ -136,14 +159,17 @@ TORCH_MODULE(GluFeedForward);
 class FeedForwardFnImpl : public torch::nn::Module {
  public:
   explicit FeedForwardFnImpl(int64_t dim) : ff(register_module("ff", GluFeedForward(dim))) {}
+  torch::Tensor forward(const torch::Tensor& x) { return ff->forward(x); }
   GluFeedForward ff;
 };
 TORCH_MODULE(FeedForwardFn);
 
 // One decoder layer: "0" norms slot, "1" the branch (attention or feed-forward).
+// forward() is the branch alone (pre-norm, no residual): [B, T, D] -> [B, T, D].
 class AttentionLayerImpl : public torch::nn::Module {
  public:
   AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim);
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at = {});
   NormSlot norms{nullptr};
   SelfAttention attn{nullptr};
 };
@@ -152,6 +178,7 @@ TORCH_MODULE(AttentionLayer);
 class FeedForwardLayerImpl : public torch::nn::Module {
  public:
   explicit FeedForwardLayerImpl(int64_t dim);
+  torch::Tensor forward(const torch::Tensor& x);
   NormSlot norms{nullptr};
   FeedForwardFn fn{nullptr};
 };
@@ -164,19 +191,25 @@ class DecoderImpl : public torch::nn::Module {
   // fully, the rest attend to the prefix and causally to the sequence. -> [B, P + N, D]
   // after the final norm. [O(depth (P+N)^2 D)]
   torch::Tensor forward(const torch::Tensor& x, int64_t prefix_len);
-  // Fills cache positions [0, P) from the prefix x [1, P, D]. Returns nothing: the prefix
-  // outputs are never needed by the heads. [O(depth P^2 D)]
+  // The prefix x [1, P, D] as a step over P positions at slot 0 with the cache's prefix set
+  // to [0, P) (so they all see each other). Returns nothing: the prefix outputs are never
+  // needed by the heads. [O(depth P^2 D)]
   void prefill(KVCache& cache, const torch::Tensor& prefix);
-  // One decoder position: x [1, 1, D] at cache slot `slot` (= prefix_len + step index;
-  // writing there overwrites whatever a re-sampled step left). Attends to slots [0, slot].
-  // -> hidden [1, 1, D] after the final norm. [O(depth (D^2 + slot D))]
+  // T decoder positions x [1, T, D] at cache slots [slot, slot + T) (slot = prefix_len +
+  // step index; writing there overwrites whatever a re-sampled step left). Position i
+  // attends to the prefix and to slots [0, slot + i]. -> hidden [1, T, D] after the final
+  // norm. [O(depth T (D^2 + (slot + T) D))]
   torch::Tensor step(KVCache& cache, const torch::Tensor& x, int64_t slot);
 
   torch::nn::ModuleList layers{nullptr};
   std::vector<AttentionLayer> attn_layers;
   std::vector<FeedForwardLayer> ff_layers;
   GammaNorm final_norm{nullptr};
-  int64_t heads, head_dim;
+
+ private:
+  // The layers over x [B, T, D] (residuals, then the final norm): the one path of forward,
+  // prefill and step. [O(depth B T (D^2 + keys D))]
+  torch::Tensor run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start);
 };
 TORCH_MODULE(Decoder);
 

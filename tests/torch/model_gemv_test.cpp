@@ -1,0 +1,217 @@
+// The decode kernels of gemv.hpp: the AVX-512 GEMVs against the scalar reference over a sweep
+// of shapes, the single-query attention against LibTorch's softmax attention, and
+// decode_linear on the kernels. Each test skips, saying so, on a CPU without the kernels'
+// instructions: there would be nothing but the fallback to compare.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "model_test_util.hpp"
+#include "treemesh/model/gemv.hpp"
+#include "treemesh/model/treemeshgpt.hpp"
+
+namespace treemesh {
+namespace {
+
+uint16_t to_bf16(float f) {  // nearest even; the test values are finite
+  uint32_t u;
+  std::memcpy(&u, &f, 4);
+  u += 0x7fffu + ((u >> 16) & 1u);
+  return uint16_t(u >> 16);
+}
+
+float from_bf16(uint16_t v) {
+  uint32_t u = uint32_t(v) << 16;
+  float f;
+  std::memcpy(&f, &u, 4);
+  return f;
+}
+
+// Body calls on ragged ranges [0, 1), [1, 4), [4, 11), ... : a part's rows and the 8- and
+// 4-row blocks get cut anywhere, as a splitter with other thread counts would cut them.
+void split_ragged(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+  int64_t b = 0, len = 1;
+  while (b < rows) {
+    const int64_t e = std::min(rows, b + len);
+    body(ctx, b, e);
+    b = e;
+    len = len * 2 + 1;
+  }
+}
+void split_two_threads(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+  split_rows_openmp(rows, 2, 8, ctx, body);
+}
+
+// One sweep case: `outs` parts (rows each) over one x of width `in`, with or without biases.
+// Returns the worst |kernel - reference| over the allowed error (pass: < 1).
+double worst_error_ratio(int64_t in, const std::vector<int64_t>& outs, bool bias, bool bf16, RowSplitter split,
+                         std::mt19937& gen) {
+  std::normal_distribution<float> normal(0.f, 1.f);
+  auto fill = [&](size_t n) {
+    std::vector<float> v(n);
+    for (auto& f : v) f = bf16 ? from_bf16(to_bf16(normal(gen))) : normal(gen);  // exact in bf16
+    return v;
+  };
+  auto narrow = [](const std::vector<float>& v) {
+    std::vector<uint16_t> o(v.size());
+    for (size_t i = 0; i < v.size(); ++i) o[i] = to_bf16(v[i]);
+    return o;
+  };
+  const std::vector<float> x = fill(size_t(in));
+  const std::vector<uint16_t> xb = narrow(x);
+  struct Part {
+    std::vector<float> W, b, y, want;
+    std::vector<uint16_t> Wb, bb, yb, wantb;
+  };
+  std::vector<Part> parts(outs.size());
+  std::vector<GemvPart> kernel, reference;
+  for (size_t p = 0; p < outs.size(); ++p) {
+    Part& q = parts[p];
+    const size_t n = size_t(outs[p]);
+    q.W = fill(n * size_t(in));
+    if (bias) q.b = fill(n);
+    q.Wb = narrow(q.W), q.bb = narrow(q.b);
+    q.y.assign(n, NAN), q.want.assign(n, NAN), q.yb.assign(n, 0xffff), q.wantb.assign(n, 0xffff);
+    const void* W = bf16 ? static_cast<const void*>(q.Wb.data()) : q.W.data();
+    const void* b = !bias ? nullptr : bf16 ? static_cast<const void*>(q.bb.data()) : q.b.data();
+    kernel.push_back({W, b, bf16 ? static_cast<void*>(q.yb.data()) : q.y.data(), outs[p]});
+    reference.push_back({W, b, bf16 ? static_cast<void*>(q.wantb.data()) : q.want.data(), outs[p]});
+  }
+  const void* xp = bf16 ? static_cast<const void*>(xb.data()) : x.data();
+  gemv_parts(kernel.data(), int(kernel.size()), xp, in, bf16, split);
+  gemv_parts_reference(reference.data(), int(reference.size()), xp, in, bf16);
+  double worst = 0;
+  for (auto& q : parts)
+    for (size_t r = 0; r < q.y.size(); ++r) {
+      double magnitude = bias ? std::abs(q.b[r]) : 0;  // sum |w x| + |b|: the summation error scale
+      for (int64_t i = 0; i < in; ++i) magnitude += std::abs(double(q.W[r * size_t(in) + size_t(i)]) * x[size_t(i)]);
+      // two fp32 sums in different orders: each within in * 2^-24 * magnitude of the exact
+      double allowed = 2.0 * double(in + 1) * std::ldexp(magnitude, -24) + 1e-30;
+      double got = q.y[r], want = q.want[r];
+      if (bf16) {  // then each rounded once: one bf16 step apart at most
+        got = from_bf16(q.yb[r]), want = from_bf16(q.wantb[r]);
+        allowed += std::ldexp(std::abs(want), -7);
+      }
+      const double ratio = std::isfinite(got) ? std::abs(got - want) / allowed : INFINITY;
+      worst = std::max(worst, ratio);
+    }
+  return worst;
+}
+
+// Widths around the 16- and 32-lane vectors and their tails, row counts around the 8- and
+// 4-row blocks, one and three parts (rows numbered across parts), biases or none, one
+// serial range, ragged ranges and two OpenMP threads.
+void sweep(bool bf16) {
+  std::mt19937 gen(bf16 ? 11 : 12);
+  struct Split {
+    const char* name;
+    RowSplitter fn;
+  };
+  const Split splits[] = {
+      {"serial", [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) { body(ctx, 0, rows); }},
+      {"ragged", split_ragged},
+      {"2 threads", split_two_threads}};
+  for (int64_t in : {1, 7, 15, 16, 17, 31, 32, 33, 63, 64, 65, 100, 257, 1024})
+    for (int64_t out : {1, 3, 4, 5, 8, 9, 12, 17, 130})
+      for (bool three : {false, true})
+        for (bool bias : {false, true})
+          for (const Split& s : splits) {
+            const std::vector<int64_t> outs = three ? std::vector<int64_t>{out, out + 3, 5} : std::vector<int64_t>{out};
+            EXPECT_LT(worst_error_ratio(in, outs, bias, bf16, s.fn, gen), 1.0)
+                << (bf16 ? "bf16" : "fp32") << " in " << in << " out " << out << (three ? " x3 parts" : "")
+                << (bias ? " +bias" : "") << " " << s.name;
+          }
+}
+
+TEST(ModelGemv, Fp32KernelMatchesTheScalarReference) {
+  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512F on this CPU: the fp32 kernel cannot run";
+  sweep(false);
+}
+
+TEST(ModelGemv, Bf16KernelMatchesTheScalarReference) {
+  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX512-BF16 on this CPU: the bf16 kernel cannot run";
+  sweep(true);
+}
+
+// The reference itself against a sum in double: it is the definition, so it must be right.
+TEST(ModelGemv, ScalarReferenceIsTheMatrixVectorProduct) {
+  const float W[6] = {1, 2, 3, -4, 5, 0.5f}, x[3] = {0.25f, -1, 2}, b[2] = {10, -10};
+  float y[2];
+  GemvPart p{W, b, y, 2};
+  gemv_parts_reference(&p, 1, x, 3, false);
+  EXPECT_FLOAT_EQ(y[0], 1 * 0.25f - 2 + 6 + 10);
+  EXPECT_FLOAT_EQ(y[1], -1 - 5 + 1 - 10);
+  uint16_t Wb[6], xb[3], yb[2];
+  for (int i = 0; i < 6; ++i) Wb[i] = to_bf16(W[i]);
+  for (int i = 0; i < 3; ++i) xb[i] = to_bf16(x[i]);
+  GemvPart pb{Wb, nullptr, yb, 2};
+  gemv_parts_reference(&pb, 1, xb, 3, true);
+  EXPECT_FLOAT_EQ(from_bf16(yb[0]), 4.25f);
+  EXPECT_FLOAT_EQ(from_bf16(yb[1]), -5.0f);
+}
+
+// decode_linear on the kernels: bf16 out for bf16 in, the reference's numbers; with the
+// kernels switched off it is exactly Linear::forward.
+TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
+  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX-512 BF16 on this CPU: decode_linear is Linear::forward there";
+  torch::NoGradGuard ng;
+  torch::manual_seed(4);
+  for (auto [in, out] : {std::pair<int64_t, int64_t>{1024, 130}, {51, 7}, {96, 33}}) {
+    torch::nn::Linear lin(in, out);
+    for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
+      lin->to(dtype);
+      auto x = torch::randn({1, 1, in}).to(dtype);
+      test::FastGemvScope on(true);
+      auto got = decode_linear(lin, x);
+      ASSERT_EQ(got.sizes(), (std::vector<int64_t>{1, 1, out}));
+      ASSERT_EQ(got.scalar_type(), dtype);
+      auto want = torch::empty_like(got);
+      GemvPart part{lin->weight.data_ptr(), lin->bias.data_ptr(), want.data_ptr(), out};
+      gemv_parts_reference(&part, 1, x.data_ptr(), in, dtype == torch::kBFloat16);
+      const double scale = want.to(torch::kFloat).abs().max().item<double>();
+      const double tol = dtype == torch::kBFloat16 ? 1.0 / 128 * scale : 1e-5 * (1 + scale);
+      EXPECT_LE((got.to(torch::kFloat) - want.to(torch::kFloat)).abs().max().item<double>(), tol) << in << "x" << out;
+      test::FastGemvScope off(false);
+      EXPECT_TRUE(torch::equal(decode_linear(lin, x), lin->forward(x))) << "fallback " << in << "x" << out;
+    }
+  }
+}
+
+// The single-query attention kernels against LibTorch's softmax attention, for the head
+// widths with a register path (32, 64, 96, 128), one without (48), lengths that are not a
+// multiple of the 16-lane exp, and scores large enough to need the max shift.
+TEST(ModelGemv, AttendOneMatchesSoftmaxAttention) {
+  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512 on this CPU";
+  torch::manual_seed(6);
+  auto split = [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+    split_rows_openmp(rows, 2, 1, ctx, body);
+  };
+  for (int64_t width : {32, 48, 64, 96, 128})
+    for (int64_t len : {1, 17, 300}) {
+      const int64_t heads = 3, capacity = len + 5;
+      auto K = torch::randn({heads, capacity, width}) * 3, V = torch::randn({heads, capacity, width});
+      auto q = torch::randn({heads, width});
+      const float scale = 1.0f / std::sqrt(float(width));
+      auto want = torch::matmul(
+          torch::softmax(torch::matmul(q.unsqueeze(1), K.narrow(1, 0, len).transpose(1, 2)) * scale, -1),
+          V.narrow(1, 0, len)).squeeze(1);
+      auto out = torch::empty({heads, width}), scratch = torch::empty({heads * len});
+      attend_one_fp32(K.data_ptr<float>(), V.data_ptr<float>(), q.data_ptr<float>(), out.data_ptr<float>(),
+                      scratch.data_ptr<float>(), heads, capacity, len, width, scale, split);
+      EXPECT_LT((out - want).abs().max().item<double>(), 1e-5) << width << " " << len;
+      // bf16 cache: the same numbers as fp32 over the bf16-rounded keys and values
+      auto Kb = K.to(torch::kBFloat16), Vb = V.to(torch::kBFloat16);
+      auto want_b = torch::matmul(torch::softmax(torch::matmul(q.unsqueeze(1), Kb.to(torch::kFloat).narrow(1, 0, len)
+                                                                                .transpose(1, 2)) * scale, -1),
+                                  Vb.to(torch::kFloat).narrow(1, 0, len)).squeeze(1);
+      attend_one_bf16(reinterpret_cast<const uint16_t*>(Kb.data_ptr()), reinterpret_cast<const uint16_t*>(Vb.data_ptr()),
+                      q.data_ptr<float>(), out.data_ptr<float>(), scratch.data_ptr<float>(), heads, capacity, len,
+                      width, scale, split);
+      EXPECT_LT((out - want_b).abs().max().item<double>(), 1e-5) << "bf16 " << width << " " << len;
+    }
+}
+
+}  // namespace
+}  // namespace treemesh
