@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "exact_bytes.hpp"
 #include "test_util.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/formats/format_table.hpp"
