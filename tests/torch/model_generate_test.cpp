@@ -144,8 +144,8 @@ TEST(ModelSampler, EosRuleTopKAndTemperature) {
   // a tiny temperature makes sampling greedy; the temperature comes with each draw
   SamplerChain cold;
   cold.transforms = {divide_by_temperature()};
-  for (int i = 0; i < 50; ++i) EXPECT_EQ(cold.sample({0.f, 1.f, 0.9f}, rng, {.temperature = 1e-3}), 1);
-  EXPECT_THROW(cold.sample({0.f, 1.f}, rng, {.temperature = 0}), Error);
+  for (int i = 0; i < 50; ++i) EXPECT_EQ(cold.sample({0.f, 1.f, 0.9f}, rng, {.temperature = 1e-3, .forbid = {}}), 1);
+  EXPECT_THROW(cold.sample({0.f, 1.f}, rng, {.temperature = 0, .forbid = {}}), Error);
 }
 
 TEST(ModelSampler, ChainsBuiltOnceReadEachDrawsContext) {
@@ -163,7 +163,7 @@ TEST(ModelSampler, ChainsBuiltOnceReadEachDrawsContext) {
   SamplingParams g;
   g.greedy = true;
   EXPECT_EQ(z_chain(g, eos, -999.f).sample({0.f, 5.f, 4.f, 2.f}, rng, {.temperature = 100, .forbid = {1}}), 2);
-  EXPECT_EQ(coordinate_chain(g).sample({0.f, 5.f, 4.f, 2.f}, rng, {.temperature = 100}), 1);
+  EXPECT_EQ(coordinate_chain(g).sample({0.f, 5.f, 4.f, 2.f}, rng, {.temperature = 100, .forbid = {}}), 1);
   // top-k 1: y and x draw the argmax
   SamplingParams k1;
   k1.top_k = 1;
