@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "model_cli_util.hpp"
 #include "treemesh/data/dataset.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
@@ -27,28 +28,6 @@ namespace fs = std::filesystem;
 
 std::atomic<bool> g_interrupt{false};
 
-// OpenMP threads that spin while waiting make LibTorch ~10x slower on a shared, busy CPU
-// (measured: tiny preset 28 -> 474 tokens/s at load 8 on 2 cores). libgomp reads
-// OMP_WAIT_POLICY when it is loaded, so the process re-executes itself once with
-// OMP_WAIT_POLICY=PASSIVE unless the variable is already set. [O(1)]
-void ensure_passive_openmp() {
-  if (std::getenv("OMP_WAIT_POLICY")) return;
-  std::ifstream f("/proc/self/cmdline", std::ios::binary);
-  std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  std::vector<std::string> args;
-  for (size_t i = 0; i < all.size();) {
-    size_t j = all.find('\0', i);
-    if (j == std::string::npos) j = all.size();
-    args.push_back(all.substr(i, j - i));
-    i = j + 1;
-  }
-  if (args.empty()) return;
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
-  ::execv("/proc/self/exe", argv.data());  // returns only on failure: go on as we are
-}
 extern "C" void on_signal(int) { g_interrupt = true; }
 
 // Flags that each override one TrainConfig field. A flag is declared here once, with the field
@@ -195,7 +174,7 @@ const bool train_registered = cli::add_command(
           fmt::print("train: exported {} (step {}) -> {}\n", ck, step, a->export_path);
           return 0;
         }
-        ensure_passive_openmp();
+        cli::ensure_passive_openmp();
         const DistributedEnv env = distributed_env_from_environment();
         TrainConfig cfg;
         if (a->resume && fs::exists(fs::path(a->out) / "config.json")) {

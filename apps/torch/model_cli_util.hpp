@@ -28,4 +28,11 @@ inline void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& de
 torch::Device parse_device(const std::string& s);
 LoadedModel load_cli_model(const ModelArgs& a);
 
+// OpenMP threads that spin while waiting make LibTorch ~10x slower on a shared, busy CPU
+// (measured: tiny preset 28 -> 474 tokens/s at load 8 on 2 cores). libgomp reads
+// OMP_WAIT_POLICY when it is loaded, so the process re-executes itself once with
+// OMP_WAIT_POLICY=PASSIVE unless the variable is already set. Call first in a heavy
+// command's runner. [O(1)]
+void ensure_passive_openmp();
+
 }  // namespace treemesh::cli

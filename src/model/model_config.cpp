@@ -69,9 +69,10 @@ ModelConfig model_preset(const std::string& name) {
     c.point_width = 64; c.latent_queries = 256; c.latent_dim = 32; c.input_points = 2048;
     return c;
   }
-  if (name == "small") {
+  if (name == "small" || name == "small-cpu") {
     c.width = 256; c.depth = 6; c.heads = 4; c.head_dim = 64;
     c.point_width = 128; c.latent_queries = 512; c.latent_dim = 64; c.input_points = 4096;
+    if (name == "small-cpu") c.latent_queries = 128, c.input_points = 2048;
     return c;
   }
   std::string known;
@@ -79,7 +80,25 @@ ModelConfig model_preset(const std::string& name) {
   fail("unknown model preset '{}' (known: {})", name, known);
 }
 
-std::vector<std::string> model_preset_names() { return {"paper-7bit", "paper-9bit", "small", "tiny"}; }
+std::vector<std::string> model_preset_names() { return {"paper-7bit", "paper-9bit", "small", "small-cpu", "tiny"}; }
+
+ForwardFlops forward_flops(const ModelConfig& c, int64_t n) {
+  const double D = double(c.width), C = double(c.point_width), I = double(c.inner_width());
+  const double M = double(c.latent_queries), Np = double(c.input_points), L = double(c.latent_dim);
+  const double Q = double(c.num_classes()), N = double(n), F = double(kPointEmbedFeatures + 3);
+  const double T = M + N;  // decoder positions
+  ForwardFlops f;
+  // PointEmbed MLP over the points; q over the queries, k and v over the points; scores and
+  // sums; out; the GEGLU feed-forward (C -> 8C, 4C -> C); to_latent; pc_adapter
+  f.encoder = 2 * (Np * F * C + M * C * C + Np * C * 2 * C + 2 * M * Np * C + M * C * C + M * 12 * C * C +
+                   M * C * L + M * L * D);
+  f.embed = 2 * (2 * N * F * C + 2 * N * 2 * C * D);  // two PointEmbeds, fc_edges and fc_edges_2
+  f.decoder_linear = 2 * double(c.depth) * T * (4 * D * I + 12 * D * D);
+  const double pairs = M * M + N * M + N * (N + 1) / 2;
+  f.decoder_attention = 2 * double(c.depth) * 2 * pairs * I;
+  f.heads = 2 * N * ((D * D + D * D + D * (Q + 2)) + (2 * D * D + D * D + D * Q) + (3 * D * D + D * D + D * Q));
+  return f;
+}
 
 std::string config_to_json(const ModelConfig& c) {
   nlohmann::ordered_json j;

@@ -1,6 +1,8 @@
 // Training forward: batch assembly and the reference's loss.
 #include "treemesh/model/training_forward.hpp"
 
+#include <chrono>
+
 #include "treemesh/error.hpp"
 
 namespace treemesh {
@@ -36,6 +38,8 @@ TrainingBatch make_training_batch(const std::vector<const TrainingExample*>& exa
   t.force_z = torch::zeros({B, N}, i64);
   t.force_y = torch::zeros({B, N}, i64);
   t.points = torch::zeros({B, P, 3});
+  t.target_kind = torch::full({B, N}, int64_t{-1}, i64);
+  auto tk = t.target_kind.accessor<int64_t, 2>();
   auto kind = t.kind.accessor<int64_t, 2>();
   auto uq = t.u_q.accessor<int64_t, 3>();
   auto vq = t.v_q.accessor<int64_t, 3>();
@@ -88,40 +92,88 @@ TrainingBatch make_training_batch(const std::vector<const TrainingExample*>& exa
     }
     for (int64_t i = 0; i < P; ++i)
       for (int a = 0; a < 3; ++a) pts[b][i][a] = ex.points[i][a];
+    const auto kinds = target_kinds(ex.sequence);
+    for (int64_t n = 0; n < ex.sequence.size(); ++n) tk[b][n] = int64_t(kinds[size_t(n)]);
   }
   return t;
 }
 
-LossParts training_forward(TreeMeshGPTImpl& model, const TrainingBatch& batch) {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+// Adds the seconds since `since` to *slot (when phases are recorded) and restarts the clock.
+void lap(double* slot, Clock::time_point& since) {
+  if (!slot) return;
+  const auto now = Clock::now();
+  *slot += std::chrono::duration<double>(now - since).count();
+  since = now;
+}
+}  // namespace
+
+LossParts training_forward(TreeMeshGPTImpl& model, const TrainingBatch& batch, const ForwardOptions& o) {
   auto dev = model.dtype_probe().device();
-  auto latents = model.encode_points(batch.points.to(dev));                      // [B, M, L]
+  ForwardPhases* ph = o.phases;
+  auto t = Clock::now();
+  auto points = batch.points.to(dev);
+  if (o.cloud == CloudInput::Rolled) {
+    if (points.size(0) < 2) fail("training forward: a rolled point cloud needs a batch of at least 2");
+    points = torch::roll(points, 1, 0);
+  }
+  auto latents = model.encode_points(points);                                    // [B, M, L]
+  if (o.cloud == CloudInput::Zero) latents = torch::zeros_like(latents);
   auto latent_l2 = latents.to(torch::kFloat).pow(2).sum(-1).mean();
   auto prefix = model.prefix_from_latents(latents);                               // [B, M, D]
+  lap(ph ? &ph->encoder_s : nullptr, t);
   auto emb = model.embed_inputs(batch.kind, batch.u_q, batch.v_q, batch.positions);  // [B, N, D]
-  const int64_t P = prefix.size(1);
-  auto h = model.decoder->forward(torch::cat({prefix, emb}, 1), P).narrow(1, P, emb.size(1));
+  lap(ph ? &ph->embed_s : nullptr, t);
+  const int64_t P = prefix.size(1), N = emb.size(1);
+  auto x = torch::cat({prefix, emb}, 1);  // autocast promotes: the residual stream stays fp32
+  auto all = o.attention == TrainingAttention::Split ? model.decoder->forward(x, P)
+                                                     : model.decoder->forward_full_mask(x, P);
+  auto h = all.narrow(1, P, N);
+  lap(ph ? &ph->decoder_s : nullptr, t);
   auto fz = batch.force_z.to(dev), fy = batch.force_y.to(dev);
   auto lz = model.logits_z(h).to(torch::kFloat);
   auto ly = model.logits_y(h, fz).to(torch::kFloat);
   auto lx = model.logits_x(h, fz, fy).to(torch::kFloat);
-  auto ce = [&](const torch::Tensor& logits, const torch::Tensor& target) {
-    // sum over counted positions / count: the reference's masked mean over the batch
-    auto sum = torch::nn::functional::cross_entropy(
-        logits.reshape({-1, logits.size(-1)}), target.to(dev).reshape({-1}),
-        torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kSum).ignore_index(kIgnore));
-    return sum;
+  auto nll = [&](const torch::Tensor& logits, const torch::Tensor& target) {
+    // per position, 0 where ignored; the sums over counted positions / count are the
+    // reference's masked means over the batch
+    return torch::nn::functional::cross_entropy(
+               logits.reshape({-1, logits.size(-1)}), target.to(dev).reshape({-1}),
+               torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone).ignore_index(kIgnore))
+        .view({batch.kind.size(0), N});
   };
   LossParts out;
   out.positions = batch.positions_counted;
   out.vertex_positions = batch.vertex_positions;
-  out.z = ce(lz, batch.target_z) / double(std::max<int64_t>(1, out.positions));
-  out.y = ce(ly, batch.target_y) / double(std::max<int64_t>(1, out.vertex_positions));
-  out.x = ce(lx, batch.target_x) / double(std::max<int64_t>(1, out.vertex_positions));
+  out.nll_z = nll(lz, batch.target_z);
+  out.nll_y = nll(ly, batch.target_y);
+  out.nll_x = nll(lx, batch.target_x);
+  out.z = out.nll_z.sum() / double(std::max<int64_t>(1, out.positions));
+  out.y = out.nll_y.sum() / double(std::max<int64_t>(1, out.vertex_positions));
+  out.x = out.nll_x.sum() / double(std::max<int64_t>(1, out.vertex_positions));
   out.ce = out.z + out.y + out.x;
   out.latent_l2 = latent_l2;
   out.total = out.ce + kLatentL2Weight * latent_l2;
   out.hidden = h;
+  lap(ph ? &ph->heads_s : nullptr, t);
   return out;
 }
+
+void TargetKindSums::add(const LossParts& parts, const TrainingBatch& batch) {
+  auto kind = batch.target_kind.reshape({-1});
+  auto z = parts.nll_z.detach().reshape({-1}).to(torch::kDouble).cpu();
+  auto y = parts.nll_y.detach().reshape({-1}).to(torch::kDouble).cpu();
+  auto x = parts.nll_x.detach().reshape({-1}).to(torch::kDouble).cpu();
+  auto k = kind.accessor<int64_t, 1>();
+  auto az = z.accessor<double, 1>(), ay = y.accessor<double, 1>(), ax = x.accessor<double, 1>();
+  for (int64_t i = 0; i < kind.size(0); ++i) {
+    if (k[i] < 0 || k[i] >= kTargetKinds) continue;
+    count[k[i]] += 1, this->z[k[i]] += az[i], this->y[k[i]] += ay[i], this->x[k[i]] += ax[i];
+  }
+}
+
+double TargetKindSums::mean(int k) const { return count[k] > 0 ? (z[k] + y[k] + x[k]) / count[k] : 0.0; }
 
 }  // namespace treemesh

@@ -84,10 +84,12 @@ FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim) {
   fn = register_module("fn", GegluFn(dim));
 }
 
-// value * gelu(gate) with the first half of the projection the value (exact erf gelu).
+// value * gelu(gate) with the first half of the projection the value (exact erf gelu). The
+// gate is made contiguous first: LibTorch 1.13's gelu and its backward on the strided half
+// take the scalar path, 8x slower (measured 6.8 vs 0.8 ms on [962, 1024] bf16).
 static torch::Tensor glu_gelu(const torch::Tensor& projected) {
   auto parts = projected.chunk(2, -1);
-  return parts[0] * torch::gelu(parts[1]);
+  return parts[0] * torch::gelu(parts[1].contiguous());
 }
 
 torch::Tensor GegluNetImpl::forward(const torch::Tensor& x) { return out->forward(glu_gelu(in->forward(x))); }
@@ -186,6 +188,27 @@ torch::Tensor blocked_mask(int64_t start, int64_t T, int64_t prefix_len, torch::
 }
 }  // namespace
 
+// Prefix rows over the prefix, sequence rows over the prefix and causally over the sequence:
+// the (prefix x sequence) block a full square would compute and mask is never formed. The
+// matmuls run in the projections' dtype (bf16 under training's autocast, which would cast
+// fp32 operands back anyway), the softmax in fp32 as in generation.
+torch::Tensor SelfAttentionImpl::forward_split(const torch::Tensor& x, int64_t P, const torch::Tensor& seq_bias) {
+  const int64_t T = x.size(1);
+  auto qkv = decode_linears({&to_q, &to_k, &to_v}, x);
+  auto q = split_heads(qkv[0] * (1.0 / std::sqrt(double(head_dim))), heads);  // [B, H, T, h]
+  auto k = split_heads(qkv[1], heads), v = split_heads(qkv[2], heads);
+  auto attend = [](const torch::Tensor& q_rows, const torch::Tensor& keys, const torch::Tensor& values,
+                   const torch::Tensor& bias) {
+    auto scores = torch::matmul(q_rows, keys.transpose(-1, -2)).to(torch::kFloat);
+    if (bias.defined()) scores.add_(bias);  // 5x faster than a broadcast masked_fill_
+    return torch::matmul(torch::softmax(scores, -1).to(values.scalar_type()), values);
+  };
+  auto kp = k.narrow(2, 0, P), vp = v.narrow(2, 0, P);
+  auto out_prefix = attend(q.narrow(2, 0, P), kp, vp, {});
+  auto out_seq = attend(q.narrow(2, P, T - P), k, v, seq_bias);
+  return decode_linear(to_out, merge_heads(torch::cat({out_prefix, out_seq}, 2)).to(x.scalar_type()));
+}
+
 torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
   const int64_t T = x.size(1);
   const double scale = 1.0 / std::sqrt(double(head_dim));
@@ -229,6 +252,10 @@ AttentionLayerImpl::AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_
 
 torch::Tensor AttentionLayerImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
   return attn->forward(norms->forward(x), blocked, at);
+}
+
+torch::Tensor AttentionLayerImpl::forward_split(const torch::Tensor& x, int64_t prefix_len, const torch::Tensor& seq_bias) {
+  return attn->forward_split(norms->forward(x), prefix_len, seq_bias);
 }
 
 FeedForwardLayerImpl::FeedForwardLayerImpl(int64_t dim) {
@@ -278,15 +305,28 @@ DecoderImpl::DecoderImpl(const ModelConfig& c) {
   final_norm = register_module("final_norm", GammaNorm(c.width));
 }
 
-torch::Tensor DecoderImpl::run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start) {
+torch::Tensor DecoderImpl::run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start,
+                                      int64_t split_prefix) {
   for (size_t l = 0; l < attn_layers.size(); ++l) {
-    x = x + attn_layers[l]->forward(x, blocked, {cache, l, start});
+    x = x + (split_prefix > 0 ? attn_layers[l]->forward_split(x, split_prefix, blocked)
+                              : attn_layers[l]->forward(x, blocked, {cache, l, start}));
     x = x + ff_layers[l]->forward(x);
   }
   return final_norm->forward(x);
 }
 
 torch::Tensor DecoderImpl::forward(const torch::Tensor& x, int64_t prefix_len) {
+  if (prefix_len <= 0 || prefix_len >= x.size(1)) return forward_full_mask(x, prefix_len);
+  // sequence rows [N, P + N]: -inf where a column is a later sequence position, else 0
+  const int64_t N = x.size(1) - prefix_len;
+  auto opt = torch::TensorOptions().dtype(torch::kLong).device(x.device());
+  auto rows = torch::arange(N, opt).unsqueeze(1), cols = torch::arange(prefix_len + N, opt).unsqueeze(0);
+  auto bias = torch::zeros({N, prefix_len + N}, torch::TensorOptions().dtype(torch::kFloat).device(x.device()));
+  bias.masked_fill_((cols - prefix_len) > rows, -std::numeric_limits<float>::infinity());
+  return run_layers(x, bias, nullptr, 0, prefix_len);
+}
+
+torch::Tensor DecoderImpl::forward_full_mask(const torch::Tensor& x, int64_t prefix_len) {
   return run_layers(x, blocked_mask(0, x.size(1), prefix_len, x.device()), nullptr, 0);
 }
 

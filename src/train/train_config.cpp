@@ -40,12 +40,15 @@ std::string train_config_to_json(const TrainConfig& c) {
   j["eps"] = c.eps;
   j["clip"] = c.clip;
   j["bf16"] = c.bf16;
+  j["attention"] = c.attention;
+  j["bucket"] = c.bucket;
   j["seed"] = c.seed;
   j["stop_loss"] = c.stop_loss;
   j["init_weights"] = c.init_weights;
   j["checkpoint_every"] = c.checkpoint_every;
   j["val_every"] = c.val_every;
   j["val_samples"] = c.val_samples;
+  j["val_signals"] = c.val_signals;
   j["keep_checkpoints"] = c.keep_checkpoints;
   j["loader_threads"] = c.loader_threads;
   j["prefetch"] = c.prefetch;
@@ -116,6 +119,8 @@ TrainConfig train_config_from_json(const std::string& text, const std::string& w
     else if (k == "eps") number(c.eps);
     else if (k == "clip") number(c.clip);
     else if (k == "bf16") boolean(c.bf16);
+    else if (k == "attention") string(c.attention);
+    else if (k == "bucket") boolean(c.bucket);
     else if (k == "seed") {
       need(v.is_number_unsigned() || v.is_number_integer(), "an integer");
       c.seed = v.get<uint64_t>();
@@ -125,6 +130,7 @@ TrainConfig train_config_from_json(const std::string& text, const std::string& w
     else if (k == "checkpoint_every") integer(c.checkpoint_every);
     else if (k == "val_every") integer(c.val_every);
     else if (k == "val_samples") integer(c.val_samples);
+    else if (k == "val_signals") boolean(c.val_signals);
     else if (k == "keep_checkpoints") integer(c.keep_checkpoints);
     else if (k == "loader_threads") small(c.loader_threads);
     else if (k == "prefetch") small(c.prefetch);
@@ -148,6 +154,7 @@ void validate(const TrainConfig& c) {
   need(c.min_lr >= 0 && c.min_lr <= c.lr, "min_lr must be in [0, lr]");
   need(c.schedule == "constant" || c.schedule == "cosine", "schedule must be 'constant' or 'cosine'");
   need(c.warmup >= 0, "warmup must be >= 0");
+  need(c.attention == "split" || c.attention == "full", "attention must be 'split' or 'full'");
   need(c.beta1 >= 0 && c.beta1 < 1 && c.beta2 >= 0 && c.beta2 < 1, "betas must be in [0, 1)");
   need(c.weight_decay >= 0, "weight_decay must be >= 0");
   need(c.eps > 0, "eps must be > 0");

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -188,6 +189,10 @@ json step_json(const StepRecord& r) {
   j["tokens_per_s"] = r.tokens_per_s;
   j["seconds"] = r.seconds;
   j["loader_wait_s"] = r.wait_seconds;
+  j["padded_tokens"] = r.padded_tokens;
+  j["phases_s"] = {{"batch", r.batch_s},     {"encoder", r.encoder_s},   {"embed", r.embed_s},
+                   {"decoder", r.decoder_s}, {"heads", r.heads_s},       {"backward", r.backward_s},
+                   {"optimizer", r.optimizer_s}};
   return j;
 }
 
@@ -200,6 +205,15 @@ json val_json(const ValRecord& r) {
   j["y"] = r.y;
   j["x"] = r.x;
   j["samples"] = r.samples;
+  auto put = [&](const char* key, double v) {
+    if (std::isfinite(v)) j[key] = v;
+  };
+  put("nll_stop", r.nll_stop);
+  put("nll_copy", r.nll_copy);
+  put("nll_new", r.nll_new);
+  put("nll_eos", r.nll_eos);
+  put("gain_other_cloud", r.gain_other_cloud);
+  put("gain_zero_latents", r.gain_zero_latents);
   return j;
 }
 
@@ -219,18 +233,42 @@ void truncate_log(const fs::path& log, int64_t step) {
   write_file_atomic(log.string(), kept);
 }
 
+// loss.svg: the train and validation loss, and beside it the validation signals (NLL per
+// position by target kind; point-cloud gains on a second panel scale). [O(log lines)]
 void write_plot(const fs::path& out) {
   std::ifstream in(out / "log.jsonl");
   LossSeries tr{"train", "#1f77b4", {}, true}, va{"validation", "#d62728", {}, false};
+  std::vector<LossSeries> kinds = {{"val copy", "#9467bd", {}, false},
+                                   {"val new", "#8c564b", {}, false},
+                                   {"val stop", "#2ca02c", {}, false}};
+  std::vector<LossSeries> gains = {{"other cloud", "#ff7f0e", {}, false}, {"zero latents", "#17becf", {}, false}};
+  const char* kind_keys[] = {"nll_copy", "nll_new", "nll_stop"};
+  const char* gain_keys[] = {"gain_other_cloud", "gain_zero_latents"};
   std::string line;
   while (std::getline(in, line)) {
     try {
       auto j = json::parse(line);
-      (j.value("type", "") == "val" ? va : tr).points.emplace_back(j.at("step").get<double>(), j.at("loss").get<double>());
+      const double step = j.at("step").get<double>();
+      const bool val = j.value("type", "") == "val";
+      (val ? va : tr).points.emplace_back(step, j.at("loss").get<double>());
+      if (!val) continue;
+      for (size_t i = 0; i < kinds.size(); ++i)
+        if (j.contains(kind_keys[i])) kinds[i].points.emplace_back(step, j[kind_keys[i]].get<double>());
+      for (size_t i = 0; i < gains.size(); ++i)
+        if (j.contains(gain_keys[i])) gains[i].points.emplace_back(step, j[gain_keys[i]].get<double>());
     } catch (const json::exception&) {
     }
   }
-  write_file_atomic((out / "loss.svg").string(), loss_plot_svg({tr, va}, "treemesh train: " + out.filename().string()));
+  const std::string name = out.filename().string();
+  std::vector<LossSeries> left = {tr, va};
+  for (auto& k : kinds)
+    if (!k.points.empty()) left.push_back(k);
+  std::string svg = loss_plot_svg(left, "treemesh train: " + name, 800, 450, "NLL per position");
+  if (!gains[0].points.empty() || !gains[1].points.empty())
+    svg = svg_side_by_side({svg, loss_plot_svg(gains, "point-cloud gain (val NLL, other - own)", 800, 450,
+                                               "nats per position", false)},
+                           800, 450);
+  write_file_atomic((out / "loss.svg").string(), svg);
 }
 
 std::string format_duration(double s) {
@@ -250,14 +288,31 @@ void prepare_run_folder(const fs::path& out, const TrainConfig& cfg) {
   write_file_atomic((out / "config.json").string(), train_config_to_json(cfg));
 }
 
-// Weights only from cfg.init_weights (a warm start: the optimizer stays fresh). [O(parameters)]
-void copy_init_weights(const TrainConfig& cfg, TreeMeshGPT& model) {
-  LoadOptions lo;
-  lo.expect = &cfg.model;
-  auto init = load_model(cfg.init_weights, lo);
+// Weights only from cfg.init_weights (a warm start: the optimizer stays fresh). The file's
+// model must match the run's except in the number of latent queries and input points, which
+// change no other weight's shape: a run with fewer queries starts from the file's first M
+// learned queries (queries are exchangeable: they carry no position). [O(parameters)]
+void copy_init_weights(const TrainConfig& cfg, TreeMeshGPT& model, bool lead) {
+  auto init = load_model(cfg.init_weights);
+  ModelConfig a = init.config, b = cfg.model;
+  a.latent_queries = b.latent_queries, a.input_points = b.input_points, a.max_seq_len = b.max_seq_len;
+  if (!(a == b))
+    fail("{}: --init-weights model ({}) differs from the run's ({}) in more than latent queries and input points",
+         cfg.init_weights, describe(init.config), describe(cfg.model));
+  const int64_t M = cfg.model.latent_queries, file_M = init.config.latent_queries;
+  if (file_M < M)
+    fail("{}: --init-weights has {} latent queries, the run needs {} (a run may only use fewer)", cfg.init_weights,
+         file_M, M);
+  if (file_M != M && lead)
+    std::fprintf(stderr, "train: %s has %lld latent queries; starting from its first %lld\n", cfg.init_weights.c_str(),
+                 (long long)file_M, (long long)M);
   torch::NoGradGuard ng;
   auto src = init.model->named_parameters(true);
-  for (auto& p : model->named_parameters(true)) p.value().copy_(src[p.key()]);
+  for (auto& p : model->named_parameters(true)) {
+    auto from = src[p.key()];
+    if (p.key() == "pc_encoder.Q") from = from.narrow(0, 0, M);
+    p.value().copy_(from);
+  }
 }
 
 SampleOptions sample_options(const TrainConfig& cfg) {
@@ -297,15 +352,22 @@ std::vector<TrainingExample> validation_examples(const TrainConfig& cfg, const T
 std::vector<std::vector<TrainingExample>> gather_step(SampleLoader& loader, const TrainConfig& cfg, int64_t step,
                                                       LossSums& counts) {
   const int64_t per_step_local = cfg.batch * cfg.accumulate;
+  std::vector<TrainingExample> all;
+  for (int64_t k = 0; k < per_step_local; ++k) {
+    auto e = to_example(loader.get(step * per_step_local + k));
+    int64_t pos = e.sequence.size(), vpos = 0;
+    for (int32_t t : e.sequence.targets) vpos += t >= 0;
+    counts.pos += double(pos), counts.vpos += double(vpos), counts.samples += 1;
+    all.push_back(std::move(e));
+  }
+  // Bucketing: micro-batches of similar lengths pad less. The step's gradient is the same
+  // (each micro-batch's loss is weighted by the whole step's counts), only its grouping moves.
+  if (cfg.bucket && cfg.batch > 1)
+    std::stable_sort(all.begin(), all.end(), [](const TrainingExample& a, const TrainingExample& b) {
+      return a.sequence.size() < b.sequence.size();
+    });
   std::vector<std::vector<TrainingExample>> micro(size_t(cfg.accumulate));
-  for (int64_t m = 0; m < cfg.accumulate; ++m)
-    for (int64_t j = 0; j < cfg.batch; ++j) {
-      auto e = to_example(loader.get(step * per_step_local + m * cfg.batch + j));
-      int64_t pos = e.sequence.size(), vpos = 0;
-      for (int32_t t : e.sequence.targets) vpos += t >= 0;
-      counts.pos += double(pos), counts.vpos += double(vpos), counts.samples += 1;
-      micro[size_t(m)].push_back(std::move(e));
-    }
+  for (int64_t k = 0; k < per_step_local; ++k) micro[size_t(k / cfg.batch)].push_back(std::move(all[size_t(k)]));
   return micro;
 }
 
@@ -324,24 +386,42 @@ double all_reduce_counts(ProcessGroup& group, LossSums& counts, bool stop_reques
 // Forward and backward of each micro-batch, its loss sums divided by the whole step's counts
 // (all ranks): the gradient sum over micro-batches and ranks is then the combined batch's
 // gradient. Returns this rank's loss sums. [O(step samples * forward)]
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+TrainingAttention attention_of(const TrainConfig& cfg) {
+  return cfg.attention == "full" ? TrainingAttention::FullMask : TrainingAttention::Split;
+}
+
 LossSums accumulate_gradients(TreeMeshGPT& model, const std::vector<std::vector<TrainingExample>>& micro,
-                              const LossSums& counts, const TrainConfig& cfg) {
+                              const LossSums& counts, const TrainConfig& cfg, StepRecord& r) {
   LossSums sums;
+  ForwardPhases phases;
+  ForwardOptions fo;
+  fo.attention = attention_of(cfg);
+  fo.phases = &phases;
   for (auto& mb : micro) {
+    auto t = Clock::now();
     std::vector<const TrainingExample*> ptr;
     for (auto& e : mb) ptr.push_back(&e);
     auto batch = make_training_batch(ptr, cfg.model.quant_bits);
+    r.batch_s += seconds_since(t);
+    r.padded_tokens += batch.kind.numel();
     LossParts parts;
     {
       AutocastScope ac(cfg.bf16);
-      parts = training_forward(*model, batch);
+      parts = training_forward(*model, batch, fo);
     }
+    t = Clock::now();
     auto loss = parts.z * (double(parts.positions) / std::max(1.0, counts.pos)) +
                 (parts.y + parts.x) * (double(parts.vertex_positions) / std::max(1.0, counts.vpos)) +
                 kLatentL2Weight * parts.latent_l2 * (double(mb.size()) / counts.samples);
     loss.backward();
+    r.backward_s += seconds_since(t);
     sums.add(parts, int64_t(mb.size()));
   }
+  r.encoder_s += phases.encoder_s, r.embed_s += phases.embed_s, r.decoder_s += phases.decoder_s,
+      r.heads_s += phases.heads_s;
   return sums;
 }
 
@@ -401,6 +481,36 @@ TreeMeshGPT seeded_model(const TrainConfig& cfg) {
   return model;
 }
 
+// The validation signals of ValRecord from the by-kind sums of the own, other and zero
+// point clouds and the own cloud's over the other pass's positions (summed over the ranks
+// first). [O(1) + one all-reduce]
+void fill_signals(TargetKindSums (&by)[4], ProcessGroup* group, ValRecord& vr) {
+  std::vector<double> flat;
+  for (auto& b : by)
+    for (int k = 0; k < kTargetKinds; ++k) flat.insert(flat.end(), {b.count[k], b.z[k], b.y[k], b.x[k]});
+  if (group) {
+    std::vector<torch::Tensor> t{torch::tensor(flat, torch::kDouble)};
+    group->all_reduce_sum(t);
+    auto a = t[0].accessor<double, 1>();
+    for (size_t i = 0; i < flat.size(); ++i) flat[i] = a[int64_t(i)];
+  }
+  double per_pos[4];
+  for (int c = 0; c < 4; ++c) {
+    double n = 0, sum = 0;
+    for (int k = 0; k < kTargetKinds; ++k) {
+      const double* f = &flat[size_t((c * kTargetKinds + k) * 4)];
+      by[c].count[k] = f[0], by[c].z[k] = f[1], by[c].y[k] = f[2], by[c].x[k] = f[3];
+      n += f[0], sum += f[1] + f[2] + f[3];
+    }
+    per_pos[c] = n > 0 ? sum / n : NAN;
+  }
+  auto kind_mean = [&](TargetKind k) { return by[0].count[int(k)] > 0 ? by[0].mean(int(k)) : NAN; };
+  vr.nll_stop = kind_mean(TargetKind::Stop), vr.nll_copy = kind_mean(TargetKind::Copy);
+  vr.nll_new = kind_mean(TargetKind::New), vr.nll_eos = kind_mean(TargetKind::Eos);
+  vr.gain_other_cloud = per_pos[1] - per_pos[3];  // NaN without a batch of two
+  vr.gain_zero_latents = per_pos[2] - per_pos[0];
+}
+
 // One training call's state: the model and optimizer, the loader, the validation set, the
 // step reached and the records.
 struct TrainRun {
@@ -440,7 +550,7 @@ struct TrainRun {
       else if (lead) std::fprintf(stderr, "train: %s has no checkpoint yet; starting at step 0\n", out_str.c_str());
     }
     if (step == 0 && !cfg.init_weights.empty()) {
-      copy_init_weights(cfg, model);
+      copy_init_weights(cfg, model, lead);
       if (lead) std::fprintf(stderr, "train: starting from the weights in %s\n", cfg.init_weights.c_str());
     }
     if (group) {
@@ -461,12 +571,31 @@ struct TrainRun {
     torch::NoGradGuard ng;
     model->eval();
     LossSums s;
-    for (size_t i = 0; i < val.size(); i += size_t(cfg.batch)) {
+    // signals: NLL sums by kind with [own, other, zero] clouds, and [3] the own cloud's over
+    // the positions the other-cloud pass covers (batches of >= 2)
+    TargetKindSums by_cloud[4];
+    ForwardOptions fo;
+    fo.attention = attention_of(cfg);
+    // batches of at least 2 (the rolled cloud needs another mesh in the batch); the losses
+    // do not depend on how the samples are grouped
+    const size_t per = size_t(std::max<int64_t>(cfg.batch, cfg.val_signals ? 2 : 1));
+    for (size_t i = 0; i < val.size(); i += per) {
       std::vector<const TrainingExample*> ptr;
-      for (size_t j = i; j < std::min(val.size(), i + size_t(cfg.batch)); ++j) ptr.push_back(&val[j]);
+      for (size_t j = i; j < std::min(val.size(), i + per); ++j) ptr.push_back(&val[j]);
       auto batch = make_training_batch(ptr, cfg.model.quant_bits);
       AutocastScope ac(cfg.bf16);
-      s.add(training_forward(*model, batch), int64_t(ptr.size()));
+      fo.cloud = CloudInput::Own;
+      auto own = training_forward(*model, batch, fo);
+      s.add(own, int64_t(ptr.size()));
+      if (!cfg.val_signals) continue;
+      by_cloud[0].add(own, batch);
+      if (ptr.size() >= 2) {
+        fo.cloud = CloudInput::Rolled;
+        by_cloud[1].add(training_forward(*model, batch, fo), batch);
+        by_cloud[3].add(own, batch);
+      }
+      fo.cloud = CloudInput::Zero;
+      by_cloud[2].add(training_forward(*model, batch, fo), batch);
     }
     model->train();
     s.all_reduce(group);
@@ -474,11 +603,19 @@ struct TrainRun {
     vr.step = at_step;
     vr.z = s.mz(), vr.y = s.my(), vr.x = s.mx(), vr.loss = s.ce(), vr.samples = int64_t(s.samples);
     if (vr.samples == 0) return;
+    if (cfg.val_signals) fill_signals(by_cloud, group, vr);
     if (lead) {
       std::ofstream(out / "log.jsonl", std::ios::app) << val_json(vr).dump() << "\n";
-      if (cfg.progress)
+      if (cfg.progress) {
         std::fprintf(stderr, "\nval  step %lld: loss %.4f (z %.4f y %.4f x %.4f) on %lld samples\n",
                      (long long)at_step, vr.loss, vr.z, vr.y, vr.x, (long long)vr.samples);
+        if (cfg.val_signals)
+          std::fprintf(stderr,
+                       "val  step %lld: NLL/position copy %.3f new %.3f stop %.3f; point-cloud gain: other cloud "
+                       "%+.3f, zero latents %+.3f\n",
+                       (long long)at_step, vr.nll_copy, vr.nll_new, vr.nll_stop, vr.gain_other_cloud,
+                       vr.gain_zero_latents);
+      }
     }
     result.vals.push_back(vr);
     if (hooks.on_val) hooks.on_val(vr);
@@ -514,13 +651,15 @@ struct TrainRun {
     const double lr = learning_rate(cfg, step);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
     opt.zero_grad();
-    LossSums sums = accumulate_gradients(model, micro, counts, cfg);
+    LossSums sums = accumulate_gradients(model, micro, counts, cfg, r);
+    const auto t_opt = Clock::now();
     if (group) {
       all_reduce_gradients(*group, params);
       sums.all_reduce(group);
     }
     const double grad_norm = clip_gradients(params, cfg.clip);
     opt.step();
+    r.optimizer_s = seconds_since(t_opt);
     ++step;
     r.step = step;
     r.z = sums.mz(), r.y = sums.my(), r.x = sums.mx();

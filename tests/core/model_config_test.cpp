@@ -133,3 +133,24 @@ TEST(ModelConfigJson, RoundTripAndErrors) {
   }
   for (const auto& n : model_preset_names()) EXPECT_NO_THROW(model_preset(n).validate()) << n;
 }
+
+// The decoder's linear FLOPs are 2 per weight per position (every decoder weight matrix is
+// applied once to each of the M + N positions): checked against the layout's own shapes.
+TEST(ModelConfigFlops, DecoderLinearMatchesTheLayoutsWeights) {
+  for (const std::string& name : model_preset_names()) {
+    ModelConfig c = model_preset(name);
+    double weights = 0;
+    for (auto& e : expected_state_dict(c))
+      if (e.name.rfind("decoder.layers.", 0) == 0 && e.shape.size() == 2) weights += double(e.shape[0] * e.shape[1]);
+    const int64_t n = 300;
+    ForwardFlops f = forward_flops(c, n);
+    EXPECT_NEAR(f.decoder_linear, 2.0 * weights * double(c.latent_queries + n), 1e-6 * f.decoder_linear) << name;
+    // attention pairs: M^2 + n M + n (n + 1) / 2, each a score and a weighted sum of I values
+    const double M = double(c.latent_queries), pairs = M * M + n * M + n * (n + 1) / 2.0;
+    EXPECT_NEAR(f.decoder_attention, 4.0 * double(c.depth) * pairs * double(c.inner_width()), 1.0) << name;
+    EXPECT_GT(f.encoder, 0);
+    EXPECT_GT(forward_flops(c, 2 * n).total(), f.total());
+  }
+  // small-cpu keeps small's weights: only the prefix and the cloud shrink
+  EXPECT_EQ(parameter_count(model_preset("small-cpu")) + (512 - 128) * 128, parameter_count(model_preset("small")));
+}

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -139,6 +140,20 @@ TEST(TrainLoop, InitWeightsStartsFromTheFile) {
   EXPECT_LT(worst, 1e-6);
   EXPECT_GT(fresh_diff, 1e-2);
 
+  // fewer latent queries: the run starts from the file's first M learned queries
+  TrainConfig fewer = w;
+  fewer.model.latent_queries = 16;
+  const std::string d = temp_dir("init_d");
+  train_model(fewer, run.data, d, false);
+  TreeMeshGPT cut = load_checkpoint_model(latest_checkpoint(d), fewer.model);
+  EXPECT_LT((cut->pc_encoder->Q - want["pc_encoder.Q"].narrow(0, 0, 16)).abs().max().item<double>(), 1e-6);
+  EXPECT_LT((cut->decoder->final_norm->gamma - want["decoder.final_norm.gamma"]).abs().max().item<double>(), 1e-6);
+  fs::remove_all(d);
+  TrainConfig more = w;
+  more.model.latent_queries = 64;  // more than the file has: refused
+  EXPECT_THROW(train_model(more, run.data, temp_dir("init_e"), false), Error);
+  fs::remove_all(temp_dir("init_e"));
+
   TrainConfig other = w;
   other.model.width = 96;
   try {
@@ -150,6 +165,43 @@ TEST(TrainLoop, InitWeightsStartsFromTheFile) {
   fs::remove_all(a);
   fs::remove_all(b);
   fs::remove_all(temp_dir("init_c"));
+}
+
+// Bucketing regroups a step's samples by length: the step's gradient, and so the weights
+// after it, stay the same up to rounding; the split attention matches the masked square.
+TEST(TrainLoop, BucketingAndSplitAttentionKeepTheSteps) {
+  TrainConfig c = small_config();
+  c.steps = 2, c.batch = 2, c.accumulate = 2, c.val_every = 2, c.checkpoint_every = 2, c.val_samples = 3;
+  c.bf16 = false;  // fp32: differences are rounding only
+  RunData run(c);
+  std::vector<TrainResult> r;
+  std::vector<std::string> dirs;
+  for (auto [bucket, attention] : {std::pair{false, "full"}, std::pair{true, "full"}, std::pair{true, "split"}}) {
+    TrainConfig v = c;
+    v.bucket = bucket, v.attention = attention;
+    dirs.push_back(temp_dir(std::string("bucket_") + (bucket ? "on_" : "off_") + attention));
+    r.push_back(train_model(v, run.data, dirs.back(), false));
+  }
+  for (size_t i = 1; i < r.size(); ++i)
+    for (size_t s = 0; s < 2; ++s) EXPECT_NEAR(r[i].steps[s].loss, r[0].steps[s].loss, 1e-4) << i << " step " << s;
+  // padding shrinks when a step's samples are sorted into micro-batches by length
+  EXPECT_LE(r[1].steps[0].padded_tokens, r[0].steps[0].padded_tokens);
+  EXPECT_EQ(r[1].steps[0].tokens, r[0].steps[0].tokens);
+  // the validation signals: finite, and the kinds' NLLs are real per-position values
+  ASSERT_EQ(r[2].vals.size(), 1u);
+  const ValRecord& v = r[2].vals[0];
+  for (double x : {v.nll_copy, v.nll_new, v.nll_stop, v.gain_other_cloud, v.gain_zero_latents})
+    EXPECT_TRUE(std::isfinite(x));
+  EXPECT_GT(v.nll_new, 0.0);
+  auto log = read_log(dirs[2]);
+  bool logged = false;
+  for (auto& j : log)
+    if (j["type"] == "val") logged = j.contains("gain_other_cloud") && j.contains("nll_copy");
+  EXPECT_TRUE(logged);
+  std::ifstream svg(dirs[2] + "/loss.svg");
+  std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("point-cloud gain"), std::string::npos);
+  for (auto& d : dirs) fs::remove_all(d);
 }
 
 TEST(TrainLoop, ResumeRefusesAMismatchedCheckpoint) {

@@ -46,7 +46,9 @@ std::vector<float> point_embed_basis();
 
 // Presets: "paper-7bit", "paper-9bit" (the published shapes), "tiny" (tests and
 // memorization: D 128, depth 4, 256 latents), "small" (trains on a 2-core CPU: D 256,
-// depth 6, 512 latents). Throws Error for an unknown name, listing the known ones.
+// depth 6, 512 latents, 4096 points), "small-cpu" (small's weights with 128 latents and 2048
+// points: the prefix, a fixed cost per sample, is a quarter as long). Throws Error for an
+// unknown name, listing the known ones.
 ModelConfig model_preset(const std::string& name);
 std::vector<std::string> model_preset_names();
 
@@ -56,6 +58,20 @@ std::string config_to_json(const ModelConfig& c);
 ModelConfig config_from_json(const std::string& json, const std::string& where);
 // "D=1024 depth=24 heads=16x64 C=512 latents=2048x64 q=7" [O(1)]
 std::string describe(const ModelConfig& c);
+
+// Multiply-add FLOPs (2 per MAC) of one sample's training forward with a decoder sequence
+// of n positions: the matrix products only (element-wise work is not counted), attention
+// counted over the pairs the mask allows (prefix x prefix, sequence x prefix, causal
+// sequence x sequence). A training step costs about 3x the forward (backward ~2x). [O(1)]
+struct ForwardFlops {
+  double encoder = 0;            // point embedding, cross-attention, feed-forward, to_latent, adapter
+  double embed = 0;              // input embeddings (PointEmbed of the edge vertices, fc_edges)
+  double decoder_linear = 0;     // q, k, v, out and feed-forward over prefix + sequence
+  double decoder_attention = 0;  // scores and weighted sums
+  double heads = 0;              // the z, y, x heads
+  double total() const { return encoder + embed + decoder_linear + decoder_attention + heads; }
+};
+ForwardFlops forward_flops(const ModelConfig& c, int64_t n);
 
 struct NamedShape {
   std::string name;

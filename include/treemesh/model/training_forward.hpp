@@ -8,6 +8,7 @@
 
 #include "treemesh/mesh/mesh.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/token/target_kind.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 
 namespace treemesh {
@@ -32,6 +33,7 @@ struct TrainingBatch {
   torch::Tensor target_y, target_x;  // [B, N] int64: class, or -100 where not a vertex
   torch::Tensor force_z, force_y;    // [B, N] int64: teacher-forcing classes (clamped)
   torch::Tensor points;     // [B, P, 3] float
+  torch::Tensor target_kind;  // [B, N] int64 TargetKind, -1 = pad
   int64_t positions_counted = 0;  // non-pad positions (z loss denominator)
   int64_t vertex_positions = 0;   // positions with a vertex target (y, x denominators)
 };
@@ -47,12 +49,45 @@ struct LossParts {
   torch::Tensor z, y, x;    // mean cross-entropies
   torch::Tensor latent_l2;  // mean over queries of the squared norm of the 64-d latents
   torch::Tensor hidden;     // [B, N, D] decoder outputs (after the final norm)
+  torch::Tensor nll_z, nll_y, nll_x;  // [B, N] fp32 per-position NLL, 0 where not counted
   int64_t positions = 0, vertex_positions = 0;
 };
 
 constexpr double kLatentL2Weight = 0.001;
 
-// Full teacher-forced forward. [O(depth (M+N)^2 D)]
-LossParts training_forward(TreeMeshGPTImpl& model, const TrainingBatch& batch);
+// How the decoder's attention is computed: skipping the masked (prefix x sequence) block
+// (the default), or over the full square with a mask (the reference path, for tests and
+// `bench train --attention full`). Both give the same numbers up to rounding.
+enum class TrainingAttention { Split, FullMask };
+
+// The point cloud each example is conditioned on: its own; the previous example's in the
+// batch (example b reads example b-1's, cyclically; needs B >= 2); or none (zero latents).
+// The last two measure how much a model reads the point cloud.
+enum class CloudInput { Own, Rolled, Zero };
+
+// Wall seconds per phase of the forward, accumulated over calls.
+struct ForwardPhases {
+  double encoder_s = 0;  // point encoder and prefix adapter
+  double embed_s = 0;    // input embeddings
+  double decoder_s = 0;  // decoder layers
+  double heads_s = 0;    // the three heads and the cross-entropies
+};
+
+struct ForwardOptions {
+  TrainingAttention attention = TrainingAttention::Split;
+  CloudInput cloud = CloudInput::Own;
+  ForwardPhases* phases = nullptr;  // when set, phase times are added to it
+};
+
+// Full teacher-forced forward. [O(depth (M^2 + N (M+N)) D)]
+LossParts training_forward(TreeMeshGPTImpl& model, const TrainingBatch& batch, const ForwardOptions& options = {});
+
+// NLL sums by target kind over a batch: for each kind, the positions and the summed z, y
+// and x NLL (y and x are 0 for STOP and EOS, which have no vertex). [O(B N)]
+struct TargetKindSums {
+  double count[kTargetKinds] = {}, z[kTargetKinds] = {}, y[kTargetKinds] = {}, x[kTargetKinds] = {};
+  void add(const LossParts& parts, const TrainingBatch& batch);
+  double mean(int kind) const;  // (z + y + x) / count of the kind, 0 when empty
+};
 
 }  // namespace treemesh

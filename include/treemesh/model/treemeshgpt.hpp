@@ -135,6 +135,11 @@ class SelfAttentionImpl : public torch::nn::Module {
   // position on the CPU goes through the GEMV and single-query kernels (gemv.hpp).
   // [O(B T (D^2 + keys D))]
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at = {});
+  // The full forward's attention without forming the masked (prefix x sequence) block:
+  // normed x [B, P + N, D], seq_bias [N, P + N] fp32, -inf where sequence row n may not
+  // attend (a later sequence position) and 0 elsewhere -> [B, P + N, D], equal to forward()
+  // with the prefix mask. [O(B (P + N) D^2 + B (P^2 + N (P + N)) D)]
+  torch::Tensor forward_split(const torch::Tensor& x, int64_t prefix_len, const torch::Tensor& seq_bias);
   torch::nn::Linear to_q{nullptr}, to_k{nullptr}, to_v{nullptr}, to_out{nullptr};
   int64_t heads, head_dim;
 };
@@ -173,6 +178,7 @@ class AttentionLayerImpl : public torch::nn::Module {
  public:
   AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim);
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at = {});
+  torch::Tensor forward_split(const torch::Tensor& x, int64_t prefix_len, const torch::Tensor& seq_bias);
   NormSlot norms{nullptr};
   SelfAttention attn{nullptr};
 };
@@ -192,8 +198,12 @@ class DecoderImpl : public torch::nn::Module {
   explicit DecoderImpl(const ModelConfig& c);
   // Full forward. x [B, P + N, D]; the first `prefix_len` positions attend to each other
   // fully, the rest attend to the prefix and causally to the sequence. -> [B, P + N, D]
-  // after the final norm. [O(depth (P+N)^2 D)]
+  // after the final norm. Attention skips the masked (prefix x sequence) block (forward_split).
+  // [O(depth (P^2 + N (P+N)) D)]
   torch::Tensor forward(const torch::Tensor& x, int64_t prefix_len);
+  // The same through the full (P+N)^2 score square with a mask: the reference path that
+  // forward() is tested and benchmarked against. [O(depth (P+N)^2 D)]
+  torch::Tensor forward_full_mask(const torch::Tensor& x, int64_t prefix_len);
   // The prefix x [1, P, D] as a step over P positions at slot 0 with the cache's prefix set
   // to [0, P) (so they all see each other). Returns nothing: the prefix outputs are never
   // needed by the heads. [O(depth P^2 D)]
@@ -212,7 +222,10 @@ class DecoderImpl : public torch::nn::Module {
  private:
   // The layers over x [B, T, D] (residuals, then the final norm): the one path of forward,
   // prefill and step. [O(depth B T (D^2 + keys D))]
-  torch::Tensor run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start);
+  // split_prefix > 0: the full forward's split attention, `blocked` the sequence rows'
+  // additive mask (0 / -inf, fp32).
+  torch::Tensor run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start,
+                           int64_t split_prefix = 0);
 };
 TORCH_MODULE(Decoder);
 

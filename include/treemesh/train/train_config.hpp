@@ -34,10 +34,13 @@ struct TrainConfig {
   double beta1 = 0.9, beta2 = 0.99, weight_decay = 0.01, eps = 1e-8;
   double clip = 0.5;                 // gradient-norm clip (<= 0: off)
   bool bf16 = true;                  // bf16 autocast for the forward
+  std::string attention = "split";   // "split" (skip the masked block) or "full" (masked square)
+  bool bucket = true;                // a step's samples sorted by length into its micro-batches
   uint64_t seed = 0;
   double stop_loss = 0;              // > 0: stop once the mean loss of the last 10 steps is below
   // bookkeeping
   int64_t checkpoint_every = 100, val_every = 100, val_samples = 16;
+  bool val_signals = true;           // validation also scores by target kind and point-cloud gain
   int64_t keep_checkpoints = 2;
   int loader_threads = 1, prefetch = 8, threads = 2;
   bool progress = true;

@@ -14,6 +14,7 @@
 // Sample k of the run depends only on (seed, k) (sample_loader.hpp), and the data position
 // is step * samples_per_step, so a resumed run repeats exactly what an uninterrupted one does.
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -33,12 +34,22 @@ struct StepRecord {
   double lr = 0, grad_norm = 0;
   int64_t tokens = 0;  // decoder positions in the step (all ranks)
   double tokens_per_s = 0, seconds = 0, wait_seconds = 0;
+  // where the step's seconds went (this rank): batch assembly, the forward's phases,
+  // backward, and clipping + optimizer (+ the gradient all-reduce with several ranks)
+  double batch_s = 0, encoder_s = 0, embed_s = 0, decoder_s = 0, heads_s = 0, backward_s = 0, optimizer_s = 0;
+  int64_t padded_tokens = 0;  // decoder positions computed, padding included (this rank)
 };
 
 struct ValRecord {
   int64_t step = 0;
   double loss = 0, z = 0, y = 0, x = 0;
   int64_t samples = 0;
+  // with val_signals: mean NLL (z + y + x) per position by target kind, and the point-cloud
+  // gains: the NLL per position with another mesh's cloud (rolled) and with zero latents,
+  // minus the NLL with the mesh's own cloud (> 0: the model reads its point cloud). NaN
+  // when not measured.
+  double nll_stop = NAN, nll_copy = NAN, nll_new = NAN, nll_eos = NAN;
+  double gain_other_cloud = NAN, gain_zero_latents = NAN;
 };
 
 struct TrainData {

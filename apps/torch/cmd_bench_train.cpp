@@ -1,0 +1,239 @@
+// treemesh bench train --data DATASET: the trainer's speed on real samples. Runs `treemesh
+// train`'s own loop (train_model) for a few steps per variant on the same samples, and reports
+// tokens/s, achieved GFLOP/s (matrix products of the model, forward + backward = 3x forward)
+// against a bf16 GEMM peak measured in the same run, and where the step time goes.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "command.hpp"
+#include "model_cli_util.hpp"
+#include "treemesh/data/dataset.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/model/model_config.hpp"
+#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/train/sample_loader.hpp"
+#include "treemesh/train/trainer.hpp"
+
+namespace treemesh::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct BenchTrainArgs {
+  std::string data, preset = "small", attention = "split";
+  int64_t batch = 1, accumulate = 4, steps = 8, warmup = 2, max_faces = 500;
+  bool no_bucket = false, baseline = false, json = false;
+  int threads = 2;
+  uint64_t seed = 0;
+};
+
+// The best bf16 GEMM rate of a few products at the decoder's shapes and a square one
+// (FLOP/s). The trainer's matmuls cannot beat this on the same machine. [O(seconds)]
+double measure_gemm_peak(int threads) {
+  at::set_num_threads(threads);
+  torch::NoGradGuard ng;
+  double best = 0;
+  const std::vector<std::array<int64_t, 3>> shapes = {{1024, 1024, 1024}, {1024, 256, 2048}, {1024, 1024, 256}};
+  for (auto [m, k, n] : shapes) {
+    auto a = torch::randn({m, k}).to(torch::kBFloat16), b = torch::randn({k, n}).to(torch::kBFloat16);
+    for (int i = 0; i < 3; ++i) torch::mm(a, b);
+    int reps = 0;
+    const auto t0 = Clock::now();
+    double s = 0;
+    while (s < 0.3) {
+      auto c = torch::mm(a, b);
+      ++reps;
+      s = std::chrono::duration<double>(Clock::now() - t0).count();
+    }
+    best = std::max(best, 2.0 * double(m) * double(k) * double(n) * reps / s);
+  }
+  return best;
+}
+
+struct Variant {
+  std::string name;
+  TrainConfig cfg;
+};
+
+struct Measured {
+  std::string name;
+  int64_t steps = 0, tokens = 0, padded = 0, samples = 0;
+  double seconds = 0, flops = 0;
+  double batch = 0, encoder = 0, embed = 0, decoder = 0, heads = 0, backward = 0, optimizer = 0, wait = 0;
+};
+
+// Runs cfg.steps steps of the trainer in a scratch folder; the first `warmup` steps are not
+// counted. FLOPs from each step's samples: the loader is deterministic, so every variant sees
+// the same samples. [O(steps)]
+Measured run_variant(const Variant& v, const TrainData& data, int64_t warmup) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("treemesh-bench-train-{}", ::getpid());
+  fs::remove_all(dir);
+  Measured m;
+  m.name = v.name;
+  TrainHooks hooks;
+  int64_t seen = 0;
+  hooks.on_step = [&](const StepRecord& r) {
+    if (++seen <= warmup) return;
+    ++m.steps;
+    m.tokens += r.tokens, m.padded += r.padded_tokens, m.seconds += r.seconds;
+    m.batch += r.batch_s, m.encoder += r.encoder_s, m.embed += r.embed_s, m.decoder += r.decoder_s;
+    m.heads += r.heads_s, m.backward += r.backward_s, m.optimizer += r.optimizer_s, m.wait += r.wait_seconds;
+  };
+  try {
+    train_model(v.cfg, data, dir.string(), false, nullptr, hooks);
+  } catch (...) {
+    fs::remove_all(dir);
+    throw;
+  }
+  fs::remove_all(dir);
+  return m;
+}
+
+// FLOPs of the measured steps: every sample of steps [warmup, warmup + steps) prepared again
+// from the same deterministic order (sample k depends only on the seed and k). [O(samples)]
+double measured_flops(const TrainConfig& cfg, const TrainData& data, int64_t warmup, int64_t steps,
+                      int64_t* samples) {
+  SampleOptions so;
+  so.bits = cfg.model.quant_bits;
+  so.points = cfg.model.input_points;
+  so.augment = cfg.augment;
+  so.noise_probability = cfg.noise_probability;
+  so.max_faces = cfg.max_faces;
+  SampleLoader loader(*data.train, data.train_items, so, cfg.seed, 1, 4, 0, 1, cfg.batch);
+  const int64_t per_step = cfg.batch * cfg.accumulate;
+  loader.start_at(warmup * per_step);
+  double flops = 0;
+  for (int64_t k = warmup * per_step; k < (warmup + steps) * per_step; ++k) {
+    auto s = loader.get(k);
+    flops += 3 * forward_flops(cfg.model, s.sequence.size()).total();
+    ++*samples;
+  }
+  return flops;
+}
+
+int run_bench_train(const BenchTrainArgs& a) {
+  if (a.data.empty()) fail("bench train: --data DATASET is required (treemesh dataset build)");
+  if (a.steps < 1 || a.warmup < 0) fail("bench train: need --steps >= 1 and --warmup >= 0");
+  Dataset ds = Dataset::open(a.data);
+  auto source = make_dataset_source(ds);
+  TrainData data;
+  for (int64_t i : ds.split("train"))
+    if (ds.sample(i).faces <= a.max_faces) data.train_items.push_back(i);
+  if (data.train_items.empty()) fail("{}: no training samples of at most {} faces", a.data, a.max_faces);
+  data.train = source.get();
+
+  TrainConfig base;
+  base.data = a.data;
+  base.preset = a.preset;
+  base.model = model_preset(a.preset);
+  if (base.model.quant_bits != ds.bits())
+    fail("{}: dataset has {}-bit meshes, preset {} is {}-bit", a.data, ds.bits(), a.preset, base.model.quant_bits);
+  base.batch = a.batch, base.accumulate = a.accumulate;
+  base.steps = a.warmup + a.steps;
+  base.warmup = 0, base.lr = 1e-4;
+  base.max_faces = a.max_faces;
+  base.checkpoint_every = base.val_every = 1 << 30;
+  base.val_samples = 0;
+  base.progress = false;
+  base.threads = a.threads;
+  base.seed = a.seed;
+  base.attention = a.attention;
+  base.bucket = !a.no_bucket;
+  validate(base);
+
+  std::vector<Variant> variants;
+  if (a.baseline) {
+    // treemesh 0.2's trainer: attention over the full masked square, no length bucketing
+    Variant b{"baseline (full attention, no bucketing)", base};
+    b.cfg.attention = "full", b.cfg.bucket = false;
+    variants.push_back(b);
+  }
+  variants.push_back({fmt::format("attention {}, bucketing {}", a.attention, a.no_bucket ? "off" : "on"), base});
+
+  init_torch_threads();
+  at::set_num_threads(a.threads);
+  int64_t samples = 0;
+  const double flops = measured_flops(base, data, a.warmup, a.steps, &samples);
+  nlohmann::ordered_json out;
+  out["preset"] = a.preset;
+  out["model"] = describe(base.model);
+  out["batch"] = a.batch;
+  out["accumulate"] = a.accumulate;
+  out["steps"] = a.steps;
+  out["samples"] = samples;
+  out["flops_per_step"] = flops / double(a.steps);
+  std::fprintf(stderr, "bench train: %s, %lld samples per step (batch %lld x %lld), %lld + %lld steps per variant\n",
+               describe(base.model).c_str(), (long long)(a.batch * a.accumulate), (long long)a.batch,
+               (long long)a.accumulate, (long long)a.warmup, (long long)a.steps);
+  double peak = measure_gemm_peak(a.threads);
+  std::vector<Measured> results;
+  for (auto& v : variants) {
+    std::fprintf(stderr, "bench train: running %s ...\n", v.name.c_str());
+    results.push_back(run_variant(v, data, a.warmup));
+    peak = std::max(peak, measure_gemm_peak(a.threads));  // the best seen, before and after
+  }
+  out["gemm_peak_gflops"] = peak / 1e9;
+  std::printf("bf16 GEMM peak (measured, %d threads): %.0f GFLOP/s; model FLOPs per step %.1f G\n", a.threads,
+              peak / 1e9, flops / double(a.steps) / 1e9);
+  std::printf("%-42s %9s %9s %8s %8s %6s | %s\n", "variant", "tokens/s", "s/step", "GFLOP/s", "of peak", "pad%",
+              "batch enc embed dec heads bwd opt wait (% of step)");
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  for (auto& m : results) {
+    const double tps = double(m.tokens) / m.seconds, gf = flops / m.seconds / 1e9;
+    auto pct = [&](double s) { return 100.0 * s / m.seconds; };
+    std::printf("%-42s %9.0f %9.3f %8.1f %7.1f%% %5.1f%% | %.0f %.0f %.0f %.0f %.0f %.0f %.0f %.0f\n", m.name.c_str(), tps,
+                m.seconds / double(m.steps), gf, 100 * gf * 1e9 / peak,
+                100.0 * double(m.padded - m.tokens) / double(std::max<int64_t>(1, m.padded)), pct(m.batch),
+                pct(m.encoder), pct(m.embed), pct(m.decoder), pct(m.heads), pct(m.backward), pct(m.optimizer),
+                pct(m.wait));
+    nlohmann::ordered_json r;
+    r["variant"] = m.name;
+    r["tokens_per_s"] = tps;
+    r["seconds_per_step"] = m.seconds / double(m.steps);
+    r["gflops"] = gf;
+    r["fraction_of_peak"] = gf * 1e9 / peak;
+    r["padding_fraction"] = double(m.padded - m.tokens) / double(std::max<int64_t>(1, m.padded));
+    r["phases_s"] = {{"batch", m.batch},     {"encoder", m.encoder},   {"embed", m.embed},
+                     {"decoder", m.decoder}, {"heads", m.heads},       {"backward", m.backward},
+                     {"optimizer", m.optimizer}, {"loader_wait", m.wait}};
+    rows.push_back(r);
+  }
+  if (results.size() == 2)
+    std::printf("speed-up: %.2fx tokens/s\n", (double(results[1].tokens) / results[1].seconds) /
+                                                  (double(results[0].tokens) / results[0].seconds));
+  out["variants"] = rows;
+  if (a.json) std::printf("%s\n", out.dump(2).c_str());
+  return 0;
+}
+
+const bool registered = add_command(
+    "bench train", "training tokens/s, GFLOP/s against a measured bf16 GEMM peak, and time per phase",
+    [](CLI::App& sub) {
+      auto a = std::make_shared<BenchTrainArgs>();
+      sub.add_option("--data", a->data, "dataset folder (treemesh dataset build)")->required();
+      sub.add_option("--preset", a->preset, "model preset")->capture_default_str();
+      sub.add_option("--batch", a->batch, "samples per micro-batch")->capture_default_str();
+      sub.add_option("--accumulate", a->accumulate, "micro-batches per step")->capture_default_str();
+      sub.add_option("--steps", a->steps, "measured steps per variant")->capture_default_str();
+      sub.add_option("--warmup", a->warmup, "steps run first and not measured")->capture_default_str();
+      sub.add_option("--max-faces", a->max_faces, "skip training samples with more faces")->capture_default_str();
+      sub.add_option("--attention", a->attention, "split or full")->capture_default_str();
+      sub.add_flag("--no-bucket", a->no_bucket, "do not sort a step's samples by length into micro-batches");
+      sub.add_flag("--baseline", a->baseline, "run the previous trainer (full attention, no bucketing) first");
+      sub.add_option("--threads", a->threads, "LibTorch threads")->capture_default_str();
+      sub.add_option("--seed", a->seed, "sample order and model seed")->capture_default_str();
+      sub.add_flag("--json", a->json, "print the results as JSON too");
+      return [a] {
+        ensure_passive_openmp();
+        return run_bench_train(*a);
+      };
+    });
+
+}  // namespace
+}  // namespace treemesh::cli
