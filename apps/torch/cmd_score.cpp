@@ -1,5 +1,8 @@
-// treemesh score MESH --model M: teacher-forced loss of a mesh under a model, per
-// coordinate and per decoder position (perplexity); the training forward's numbers.
+// treemesh score MESH... --model M: teacher-forced loss of meshes under a model, per
+// coordinate and per decoder position (perplexity); the training forward's numbers. With
+// --by-target, the NLL split by what each target asks (STOP, a vertex already in the mesh, a
+// new vertex, EOS) and the point-cloud gain: how much worse the model does with another
+// mesh's point cloud, and with no point cloud at all (zero latents).
 #include <cmath>
 #include <cstdio>
 
@@ -7,6 +10,8 @@
 
 #include "command.hpp"
 #include "model_cli_util.hpp"
+#include "treemesh/data/dataset.hpp"
+#include "treemesh/data/training_sample.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/quantize.hpp"
@@ -17,32 +22,82 @@
 namespace treemesh::cli {
 namespace {
 
+using nlohmann::ordered_json;
+
 struct ScoreArgs {
-  std::string mesh;
+  std::vector<std::string> meshes;
+  std::string data, split = "val";
+  int64_t limit = 32;
   ModelArgs model;
   uint64_t seed = 0;
-  bool json = false;
+  bool json = false, by_target = false;
 };
 
-int run_score(const ScoreArgs& a) {
-  auto loaded = load_cli_model(a.model);
-  const auto& cfg = loaded.config;
-  Mesh m = read_mesh(a.mesh);
+struct Scored {
+  std::string name;
+  TrainingExample example;
+  int64_t faces = 0;
+};
+
+// A mesh file as the trainer sees it un-augmented: normalized, quantized, cleaned, its
+// training sequence, and input_points surface samples. [O(F log F + points)]
+Scored example_from_file(const std::string& path, const ModelConfig& cfg, uint64_t seed) {
+  Scored s;
+  s.name = path;
+  Mesh m = read_mesh(path);
   normalize(m, NormalizeMode::Training);
   QuantMesh q = quantize_and_clean(m, cfg.quant_bits);
-  TrainingExample ex;
-  ex.sequence = to_training_sequence(to_decoder_sequence(encode_traversal(q)));
-  ex.vertices = q.V;
-  for (auto& p : sample_surface_points(m, cfg.input_points, a.seed))
-    ex.points.push_back({float(p[0]), float(p[1]), float(p[2])});
-  torch::NoGradGuard ng;
-  auto loss = training_forward(*loaded.model, make_training_batch({&ex}, cfg.quant_bits));
+  s.faces = int64_t(q.F.size());
+  s.example.sequence = to_training_sequence(to_decoder_sequence(encode_traversal(q)));
+  s.example.vertices = q.V;
+  for (auto& p : sample_surface_points(m, cfg.input_points, seed))
+    s.example.points.push_back({float(p[0]), float(p[1]), float(p[2])});
+  return s;
+}
+
+// The first `limit` samples of a dataset split, prepared as the trainer's validation does
+// (un-augmented, the same per-sample seeds). A sample that fails is skipped with a note.
+std::vector<Scored> examples_from_dataset(const ScoreArgs& a, const ModelConfig& cfg) {
+  Dataset ds = Dataset::open(a.data);
+  if (ds.bits() != cfg.quant_bits)
+    fail("{}: dataset has {}-bit meshes, the model is {}-bit", a.data, ds.bits(), cfg.quant_bits);
+  auto source = make_dataset_source(ds);
+  SampleOptions so;
+  so.bits = cfg.quant_bits;
+  so.points = cfg.input_points;
+  so.augment = false;
+  std::vector<Scored> out;
+  const auto items = ds.split(a.split);
+  if (items.empty()) fail("{}: split '{}' is empty", a.data, a.split);
+  for (size_t i = 0; i < items.size() && int64_t(out.size()) < a.limit; ++i) {
+    try {
+      auto p = prepare_sample(source->load(items[i]), so, mix_seed({a.seed, 0x7a1ull, uint64_t(i)}));
+      Scored s;
+      s.name = source->name(items[i]);
+      s.faces = p.faces;
+      s.example.sequence = std::move(p.sequence);
+      s.example.vertices = std::move(p.vertices);
+      s.example.points = std::move(p.points);
+      out.push_back(std::move(s));
+    } catch (const Error& e) {
+      std::fprintf(stderr, "score: %s skipped: %s\n", source->name(items[i]).c_str(), e.what());
+    }
+  }
+  return out;
+}
+
+double per_position(const LossParts& l) {
+  // z at every position, y and x at vertex positions
+  return (l.z.item<double>() * double(l.positions) + (l.y + l.x).item<double>() * double(l.vertex_positions)) /
+         double(l.positions);
+}
+
+ordered_json plain_report(const Scored& s, const LossParts& loss) {
   const double z = loss.z.item<double>(), y = loss.y.item<double>(), x = loss.x.item<double>();
-  // NLL per decoder position: z at every position, y and x at vertex positions
-  const double nll = (z * double(loss.positions) + (y + x) * double(loss.vertex_positions)) / double(loss.positions);
-  nlohmann::ordered_json j;
-  j["mesh"] = a.mesh;
-  j["faces"] = q.F.size();
+  const double nll = per_position(loss);
+  ordered_json j;
+  j["mesh"] = s.name;
+  j["faces"] = s.faces;
   j["positions"] = loss.positions;
   j["vertex_positions"] = loss.vertex_positions;
   j["loss_z"] = z;
@@ -53,26 +108,132 @@ int run_score(const ScoreArgs& a) {
   j["loss_total"] = loss.total.item<double>();
   j["nll_per_position"] = nll;
   j["perplexity_per_position"] = std::exp(nll);
+  return j;
+}
+
+double sums_per_position(const TargetKindSums& s) {
+  double n = 0, t = 0;
+  for (int k = 0; k < kTargetKinds; ++k) n += s.count[k], t += s.z[k] + s.y[k] + s.x[k];
+  return n > 0 ? t / n : NAN;
+}
+
+// By-target table and point-cloud gains over all examples. The other-cloud pass gives
+// example i the cloud of example i - 1 (cyclically); it needs two or more examples.
+int report_by_target(const ScoreArgs& a, TreeMeshGPTImpl& model, const std::vector<Scored>& all, int bits) {
+  std::vector<const TrainingExample*> ptr;
+  for (auto& s : all) ptr.push_back(&s.example);
+  TargetKindSums own, other, zero;
+  ForwardOptions fo;
+  // one example at a time (memory stays one sample's); the rolled pass pairs neighbours
+  for (size_t i = 0; i < ptr.size(); ++i) {
+    auto batch = make_training_batch({ptr[i]}, bits);
+    fo.cloud = CloudInput::Own;
+    own.add(training_forward(model, batch, fo), batch);
+    fo.cloud = CloudInput::Zero;
+    zero.add(training_forward(model, batch, fo), batch);
+    if (ptr.size() >= 2) {
+      TrainingExample swapped = *ptr[i];
+      swapped.points = ptr[(i + ptr.size() - 1) % ptr.size()]->points;
+      auto b = make_training_batch({&swapped}, bits);
+      fo.cloud = CloudInput::Own;
+      other.add(training_forward(model, b, fo), b);
+    }
+    if (!a.json && all.size() > 4) std::fprintf(stderr, "\rscore: %zu/%zu", i + 1, all.size());
+  }
+  if (!a.json && all.size() > 4) std::fprintf(stderr, "\n");
+  const double base = sums_per_position(own);
+  ordered_json j;
+  j["examples"] = all.size();
+  j["model"] = a.model.model;
+  j["nll_per_position"] = base;
+  ordered_json kinds = ordered_json::object();
+  for (int k = 0; k < kTargetKinds; ++k) {
+    ordered_json e;
+    const double n = own.count[k];
+    e["positions"] = int64_t(n);
+    e["z"] = n > 0 ? own.z[k] / n : 0.0;
+    e["y"] = n > 0 ? own.y[k] / n : 0.0;
+    e["x"] = n > 0 ? own.x[k] / n : 0.0;
+    e["nll"] = own.mean(k);
+    kinds[target_kind_name(TargetKind(k))] = e;
+  }
+  j["by_target"] = kinds;
+  const double other_nll = ptr.size() >= 2 ? sums_per_position(other) : NAN;
+  const double zero_nll = sums_per_position(zero);
+  if (std::isfinite(other_nll)) j["gain_other_cloud"] = other_nll - base;
+  j["gain_zero_latents"] = zero_nll - base;
   if (a.json) {
     std::printf("%s\n", j.dump(2).c_str());
-  } else {
-    std::printf("%s: %zu faces, %lld positions (%lld vertex targets)\n", a.mesh.c_str(), q.F.size(),
-                (long long)loss.positions, (long long)loss.vertex_positions);
-    std::printf("loss z %.4f  y %.4f  x %.4f  ce %.4f  latent_l2 %.4f  total %.4f\n", z, y, x, loss.ce.item<double>(),
-                loss.latent_l2.item<double>(), loss.total.item<double>());
-    std::printf("per position: nll %.4f  perplexity %.3f\n", nll, std::exp(nll));
+    return 0;
   }
+  std::printf("%zu example(s), %lld positions; NLL per position %.4f (nats)\n", all.size(),
+              (long long)(own.count[0] + own.count[1] + own.count[2] + own.count[3]), base);
+  std::printf("%-6s %10s %8s %8s %8s %8s\n", "target", "positions", "z", "y", "x", "z+y+x");
+  for (int k = 0; k < kTargetKinds; ++k) {
+    const double n = own.count[k];
+    if (n == 0) continue;
+    std::printf("%-6s %10lld %8.3f %8.3f %8.3f %8.3f\n", target_kind_name(TargetKind(k)), (long long)n,
+                own.z[k] / n, own.y[k] / n, own.x[k] / n, own.mean(k));
+  }
+  if (std::isfinite(other_nll))
+    std::printf("point-cloud gain: another mesh's cloud %+.4f, zero latents %+.4f nats per position\n",
+                other_nll - base, zero_nll - base);
+  else
+    std::printf("point-cloud gain: zero latents %+.4f nats per position (give two or more meshes for the "
+                "other-cloud gain)\n",
+                zero_nll - base);
   return 0;
 }
 
-const bool registered = add_command("score", "teacher-forced loss and perplexity of a mesh under a model", [](CLI::App& sub) {
-  auto a = std::make_shared<ScoreArgs>();
-  sub.add_option("mesh", a->mesh, "mesh file")->required();
-  add_model_options(sub, a->model, "fp32");
-  sub.add_option("--seed", a->seed, "point sampling seed")->capture_default_str();
-  sub.add_flag("--json", a->json, "print JSON");
-  return [a] { return run_score(*a); };
-});
+int run_score(const ScoreArgs& a) {
+  if (a.meshes.empty() == a.data.empty()) fail("score: give mesh files or --data DATASET (one of the two)");
+  if (a.limit < 1) fail("score: --limit must be >= 1");
+  auto loaded = load_cli_model(a.model);
+  const auto& cfg = loaded.config;
+  std::vector<Scored> all;
+  if (!a.data.empty()) all = examples_from_dataset(a, cfg);
+  for (auto& path : a.meshes) all.push_back(example_from_file(path, cfg, a.seed));
+  if (all.empty()) fail("score: nothing to score");
+  torch::NoGradGuard ng;
+  if (a.by_target) return report_by_target(a, *loaded.model, all, cfg.quant_bits);
+  ordered_json arr = ordered_json::array();
+  for (auto& s : all) {
+    auto loss = training_forward(*loaded.model, make_training_batch({&s.example}, cfg.quant_bits));
+    auto j = plain_report(s, loss);
+    if (a.json) {
+      arr.push_back(j);
+      continue;
+    }
+    std::printf("%s: %lld faces, %lld positions (%lld vertex targets)\n", s.name.c_str(), (long long)s.faces,
+                (long long)loss.positions, (long long)loss.vertex_positions);
+    std::printf("loss z %.4f  y %.4f  x %.4f  ce %.4f  latent_l2 %.4f  total %.4f\n", j["loss_z"].get<double>(),
+                j["loss_y"].get<double>(), j["loss_x"].get<double>(), j["loss_ce"].get<double>(),
+                j["latent_l2"].get<double>(), j["loss_total"].get<double>());
+    std::printf("per position: nll %.4f  perplexity %.3f\n", j["nll_per_position"].get<double>(),
+                j["perplexity_per_position"].get<double>());
+  }
+  if (a.json) std::printf("%s\n", (arr.size() == 1 ? arr[0] : arr).dump(2).c_str());
+  return 0;
+}
+
+const bool registered = add_command(
+    "score", "teacher-forced loss and perplexity of meshes under a model (--by-target: what it has learned)",
+    [](CLI::App& sub) {
+      auto a = std::make_shared<ScoreArgs>();
+      sub.add_option("meshes", a->meshes, "mesh files");
+      sub.add_option("--data", a->data, "score a dataset's samples instead (treemesh dataset build)");
+      sub.add_option("--split", a->split, "dataset split")->capture_default_str();
+      sub.add_option("--limit", a->limit, "dataset samples to score (the split's first N)")->capture_default_str();
+      add_model_options(sub, a->model, "fp32");
+      sub.add_option("--seed", a->seed, "point sampling seed")->capture_default_str();
+      sub.add_flag("--by-target", a->by_target,
+                   "NLL by target kind (stop, copy, new, eos) and the point-cloud gain (other cloud, zero latents)");
+      sub.add_flag("--json", a->json, "print JSON");
+      return [a] {
+        ensure_passive_openmp();
+        return run_score(*a);
+      };
+    });
 
 }  // namespace
 }  // namespace treemesh::cli
