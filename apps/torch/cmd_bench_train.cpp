@@ -27,7 +27,7 @@ using Clock = std::chrono::steady_clock;
 
 struct BenchTrainArgs {
   std::string data, preset = "small", attention = "split";
-  int64_t batch = 1, accumulate = 4, steps = 8, warmup = 2, max_faces = 500;
+  int64_t batch = 1, accumulate = 4, steps = 8, warmup = 2, max_faces = 500, bucket_steps = 8;
   bool no_bucket = false, baseline = false, json = false;
   int threads = 2;
   uint64_t seed = 0;
@@ -69,8 +69,8 @@ struct Measured {
 };
 
 // Runs cfg.steps steps of the trainer in a scratch folder; the first `warmup` steps are not
-// counted. FLOPs from each step's samples: the loader is deterministic, so every variant sees
-// the same samples. [O(steps)]
+// counted. The loader is deterministic, so every variant trains on the same samples (with
+// bucketing across steps, grouped differently). [O(steps)]
 Measured run_variant(const Variant& v, const TrainData& data, int64_t warmup) {
   const fs::path dir = fs::temp_directory_path() / fmt::format("treemesh-bench-train-{}", ::getpid());
   fs::remove_all(dir);
@@ -81,7 +81,7 @@ Measured run_variant(const Variant& v, const TrainData& data, int64_t warmup) {
   hooks.on_step = [&](const StepRecord& r) {
     if (++seen <= warmup) return;
     ++m.steps;
-    m.tokens += r.tokens, m.padded += r.padded_tokens, m.seconds += r.seconds;
+    m.tokens += r.tokens, m.padded += r.padded_tokens, m.seconds += r.seconds, m.flops += r.flops;
     m.batch += r.batch_s, m.encoder += r.encoder_s, m.embed += r.embed_s, m.decoder += r.decoder_s;
     m.heads += r.heads_s, m.backward += r.backward_s, m.optimizer += r.optimizer_s, m.wait += r.wait_seconds;
   };
@@ -93,28 +93,6 @@ Measured run_variant(const Variant& v, const TrainData& data, int64_t warmup) {
   }
   fs::remove_all(dir);
   return m;
-}
-
-// FLOPs of the measured steps: every sample of steps [warmup, warmup + steps) prepared again
-// from the same deterministic order (sample k depends only on the seed and k). [O(samples)]
-double measured_flops(const TrainConfig& cfg, const TrainData& data, int64_t warmup, int64_t steps,
-                      int64_t* samples) {
-  SampleOptions so;
-  so.bits = cfg.model.quant_bits;
-  so.points = cfg.model.input_points;
-  so.augment = cfg.augment;
-  so.noise_probability = cfg.noise_probability;
-  so.max_faces = cfg.max_faces;
-  SampleLoader loader(*data.train, data.train_items, so, cfg.seed, 1, 4, 0, 1, cfg.batch);
-  const int64_t per_step = cfg.batch * cfg.accumulate;
-  loader.start_at(warmup * per_step);
-  double flops = 0;
-  for (int64_t k = warmup * per_step; k < (warmup + steps) * per_step; ++k) {
-    auto s = loader.get(k);
-    flops += 3 * forward_flops(cfg.model, s.sequence.size()).total();
-    ++*samples;
-  }
-  return flops;
 }
 
 int run_bench_train(const BenchTrainArgs& a) {
@@ -145,29 +123,30 @@ int run_bench_train(const BenchTrainArgs& a) {
   base.seed = a.seed;
   base.attention = a.attention;
   base.bucket = !a.no_bucket;
+  base.bucket_steps = a.bucket_steps;
   validate(base);
 
   std::vector<Variant> variants;
   if (a.baseline) {
-    // treemesh 0.2's trainer: attention over the full masked square, no length bucketing
-    Variant b{"baseline (full attention, no bucketing)", base};
+    // the trainer as the bundled model was trained: attention over the full masked square,
+    // no bucketing, one sample per micro-batch (padded batches were slower than accumulation)
+    Variant b{fmt::format("baseline (full, batch 1 x {})", a.batch * a.accumulate), base};
     b.cfg.attention = "full", b.cfg.bucket = false;
+    b.cfg.batch = 1, b.cfg.accumulate = a.batch * a.accumulate;
     variants.push_back(b);
   }
-  variants.push_back({fmt::format("attention {}, bucketing {}", a.attention, a.no_bucket ? "off" : "on"), base});
+  variants.push_back({fmt::format("{}, batch {} x {}, bucket {}", a.attention, a.batch, a.accumulate,
+                                  a.no_bucket ? "off" : fmt::format("{} steps", a.bucket_steps)),
+                      base});
 
   init_torch_threads();
   at::set_num_threads(a.threads);
-  int64_t samples = 0;
-  const double flops = measured_flops(base, data, a.warmup, a.steps, &samples);
   nlohmann::ordered_json out;
   out["preset"] = a.preset;
   out["model"] = describe(base.model);
   out["batch"] = a.batch;
   out["accumulate"] = a.accumulate;
   out["steps"] = a.steps;
-  out["samples"] = samples;
-  out["flops_per_step"] = flops / double(a.steps);
   std::fprintf(stderr, "bench train: %s, %lld samples per step (batch %lld x %lld), %lld + %lld steps per variant\n",
                describe(base.model).c_str(), (long long)(a.batch * a.accumulate), (long long)a.batch,
                (long long)a.accumulate, (long long)a.warmup, (long long)a.steps);
@@ -179,13 +158,12 @@ int run_bench_train(const BenchTrainArgs& a) {
     peak = std::max(peak, measure_gemm_peak(a.threads));  // the best seen, before and after
   }
   out["gemm_peak_gflops"] = peak / 1e9;
-  std::printf("bf16 GEMM peak (measured, %d threads): %.0f GFLOP/s; model FLOPs per step %.1f G\n", a.threads,
-              peak / 1e9, flops / double(a.steps) / 1e9);
+  std::printf("bf16 GEMM peak (measured, %d threads, best seen): %.0f GFLOP/s\n", a.threads, peak / 1e9);
   std::printf("%-42s %9s %9s %8s %8s %6s | %s\n", "variant", "tokens/s", "s/step", "GFLOP/s", "of peak", "pad%",
               "batch enc embed dec heads bwd opt wait (% of step)");
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   for (auto& m : results) {
-    const double tps = double(m.tokens) / m.seconds, gf = flops / m.seconds / 1e9;
+    const double tps = double(m.tokens) / m.seconds, gf = m.flops / m.seconds / 1e9;
     auto pct = [&](double s) { return 100.0 * s / m.seconds; };
     std::printf("%-42s %9.0f %9.3f %8.1f %7.1f%% %5.1f%% | %.0f %.0f %.0f %.0f %.0f %.0f %.0f %.0f\n", m.name.c_str(), tps,
                 m.seconds / double(m.steps), gf, 100 * gf * 1e9 / peak,
@@ -196,6 +174,7 @@ int run_bench_train(const BenchTrainArgs& a) {
     r["variant"] = m.name;
     r["tokens_per_s"] = tps;
     r["seconds_per_step"] = m.seconds / double(m.steps);
+    r["model_gflop_per_step"] = m.flops / double(m.steps) / 1e9;
     r["gflops"] = gf;
     r["fraction_of_peak"] = gf * 1e9 / peak;
     r["padding_fraction"] = double(m.padded - m.tokens) / double(std::max<int64_t>(1, m.padded));
@@ -224,8 +203,12 @@ const bool registered = add_command(
       sub.add_option("--warmup", a->warmup, "steps run first and not measured")->capture_default_str();
       sub.add_option("--max-faces", a->max_faces, "skip training samples with more faces")->capture_default_str();
       sub.add_option("--attention", a->attention, "split or full")->capture_default_str();
-      sub.add_flag("--no-bucket", a->no_bucket, "do not sort a step's samples by length into micro-batches");
-      sub.add_flag("--baseline", a->baseline, "run the previous trainer (full attention, no bucketing) first");
+      sub.add_flag("--no-bucket", a->no_bucket, "no length bucketing");
+      sub.add_option("--bucket-steps", a->bucket_steps, "steps whose samples are bucketed by length together")
+          ->capture_default_str();
+      sub.add_flag("--baseline", a->baseline,
+                   "first run the previous trainer on the same samples per step (full attention, no bucketing, "
+                   "batch 1 x batch*accumulate)");
       sub.add_option("--threads", a->threads, "LibTorch threads")->capture_default_str();
       sub.add_option("--seed", a->seed, "sample order and model seed")->capture_default_str();
       sub.add_flag("--json", a->json, "print the results as JSON too");

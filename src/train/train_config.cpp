@@ -42,6 +42,7 @@ std::string train_config_to_json(const TrainConfig& c) {
   j["bf16"] = c.bf16;
   j["attention"] = c.attention;
   j["bucket"] = c.bucket;
+  j["bucket_steps"] = c.bucket_steps;
   j["seed"] = c.seed;
   j["stop_loss"] = c.stop_loss;
   j["init_weights"] = c.init_weights;
@@ -121,6 +122,7 @@ TrainConfig train_config_from_json(const std::string& text, const std::string& w
     else if (k == "bf16") boolean(c.bf16);
     else if (k == "attention") string(c.attention);
     else if (k == "bucket") boolean(c.bucket);
+    else if (k == "bucket_steps") integer(c.bucket_steps);
     else if (k == "seed") {
       need(v.is_number_unsigned() || v.is_number_integer(), "an integer");
       c.seed = v.get<uint64_t>();
@@ -155,6 +157,7 @@ void validate(const TrainConfig& c) {
   need(c.schedule == "constant" || c.schedule == "cosine", "schedule must be 'constant' or 'cosine'");
   need(c.warmup >= 0, "warmup must be >= 0");
   need(c.attention == "split" || c.attention == "full", "attention must be 'split' or 'full'");
+  need(c.bucket_steps >= 1 && c.bucket_steps <= 4096, "bucket_steps must be in 1..4096");
   need(c.beta1 >= 0 && c.beta1 < 1 && c.beta2 >= 0 && c.beta2 < 1, "betas must be in [0, 1)");
   need(c.weight_decay >= 0, "weight_decay must be >= 0");
   need(c.eps > 0, "eps must be > 0");

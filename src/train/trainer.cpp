@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
+#include <numeric>
 
 #include <ATen/autocast_mode.h>
 #include <nlohmann/json.hpp>
@@ -190,6 +192,7 @@ json step_json(const StepRecord& r) {
   j["seconds"] = r.seconds;
   j["loader_wait_s"] = r.wait_seconds;
   j["padded_tokens"] = r.padded_tokens;
+  j["gflops"] = r.flops / 1e9 / std::max(1e-9, r.seconds);
   j["phases_s"] = {{"batch", r.batch_s},     {"encoder", r.encoder_s},   {"embed", r.embed_s},
                    {"decoder", r.decoder_s}, {"heads", r.heads_s},       {"backward", r.backward_s},
                    {"optimizer", r.optimizer_s}};
@@ -347,27 +350,60 @@ std::vector<TrainingExample> validation_examples(const TrainConfig& cfg, const T
   return val;
 }
 
-// The samples of one optimizer step, as `accumulate` micro-batches of `batch`, and their
-// counts (positions, vertex positions, samples) that the loss weights need. [O(step samples)]
-std::vector<std::vector<TrainingExample>> gather_step(SampleLoader& loader, const TrainConfig& cfg, int64_t step,
-                                                      LossSums& counts) {
-  const int64_t per_step_local = cfg.batch * cfg.accumulate;
+// Steps per bucketing window: with bucketing (and batch > 1) the samples of bucket_steps
+// consecutive steps are sorted by length together, else each step keeps its own. [O(1)]
+int64_t window_steps(const TrainConfig& cfg) { return cfg.bucket && cfg.batch > 1 ? cfg.bucket_steps : 1; }
+
+// The samples of a bucketing window, each step's share in order. Loaded when a step of a new
+// window is asked for: samples [w0 S, (w0 + W) S) (S local samples per step), sorted by
+// length (stable), cut into W steps of S, and those steps put in an order drawn from
+// (seed, window). Every step's samples are a pure function of (seed, step): resume and data
+// parallelism stay exact. [O(W S) sample loads]
+struct BucketWindow {
+  int64_t first_step = -1;
+  std::vector<std::vector<TrainingExample>> steps;
+};
+
+void load_window(SampleLoader& loader, const TrainConfig& cfg, int64_t first_step, BucketWindow& w) {
+  const int64_t W = window_steps(cfg), S = cfg.batch * cfg.accumulate;
   std::vector<TrainingExample> all;
-  for (int64_t k = 0; k < per_step_local; ++k) {
-    auto e = to_example(loader.get(step * per_step_local + k));
-    int64_t pos = e.sequence.size(), vpos = 0;
-    for (int32_t t : e.sequence.targets) vpos += t >= 0;
-    counts.pos += double(pos), counts.vpos += double(vpos), counts.samples += 1;
-    all.push_back(std::move(e));
-  }
-  // Bucketing: micro-batches of similar lengths pad less. The step's gradient is the same
-  // (each micro-batch's loss is weighted by the whole step's counts), only its grouping moves.
+  for (int64_t k = first_step * S; k < (first_step + W) * S; ++k) all.push_back(to_example(loader.get(k)));
+  if (W > 1)
+    std::stable_sort(all.begin(), all.end(), [](const TrainingExample& a, const TrainingExample& b) {
+      return a.sequence.size() < b.sequence.size();
+    });
+  std::vector<int64_t> order(static_cast<size_t>(W), 0);
+  std::iota(order.begin(), order.end(), int64_t{0});
+  std::mt19937_64 rng(mix_seed({cfg.seed, 0xb0c7ull, uint64_t(first_step)}));
+  for (int64_t i = W - 1; i > 0; --i) std::swap(order[size_t(i)], order[size_t(rng() % uint64_t(i + 1))]);
+  w.first_step = first_step;
+  w.steps.assign(size_t(W), {});
+  for (int64_t i = 0; i < W; ++i)
+    for (int64_t j = 0; j < S; ++j) w.steps[size_t(i)].push_back(std::move(all[size_t(order[size_t(i)] * S + j)]));
+}
+
+// The samples of one optimizer step, as `accumulate` micro-batches of `batch` (similar
+// lengths together: a step's share of its window is sorted), and their counts (positions,
+// vertex positions, samples) that the loss weights need. Each micro-batch's loss is weighted
+// by the whole step's counts, so the grouping does not change the step's gradient.
+// [O(step samples), O(window samples) at a window's first step]
+std::vector<std::vector<TrainingExample>> gather_step(SampleLoader& loader, const TrainConfig& cfg, int64_t step,
+                                                      LossSums& counts, BucketWindow& window) {
+  const int64_t W = window_steps(cfg);
+  const int64_t first = (step / W) * W;
+  if (window.first_step != first) load_window(loader, cfg, first, window);
+  std::vector<TrainingExample> all = std::move(window.steps[size_t(step - first)]);
   if (cfg.bucket && cfg.batch > 1)
     std::stable_sort(all.begin(), all.end(), [](const TrainingExample& a, const TrainingExample& b) {
       return a.sequence.size() < b.sequence.size();
     });
+  for (auto& e : all) {
+    int64_t vpos = 0;
+    for (int32_t t : e.sequence.targets) vpos += t >= 0;
+    counts.pos += double(e.sequence.size()), counts.vpos += double(vpos), counts.samples += 1;
+  }
   std::vector<std::vector<TrainingExample>> micro(size_t(cfg.accumulate));
-  for (int64_t k = 0; k < per_step_local; ++k) micro[size_t(k / cfg.batch)].push_back(std::move(all[size_t(k)]));
+  for (size_t k = 0; k < all.size(); ++k) micro[k / size_t(cfg.batch)].push_back(std::move(all[k]));
   return micro;
 }
 
@@ -419,6 +455,7 @@ LossSums accumulate_gradients(TreeMeshGPT& model, const std::vector<std::vector<
     loss.backward();
     r.backward_s += seconds_since(t);
     sums.add(parts, int64_t(mb.size()));
+    for (auto& e : mb) r.flops += 3 * forward_flops(cfg.model, e.sequence.size()).total();
   }
   r.encoder_s += phases.encoder_s, r.embed_s += phases.embed_s, r.decoder_s += phases.decoder_s,
       r.heads_s += phases.heads_s;
@@ -525,6 +562,7 @@ struct TrainRun {
   std::vector<torch::Tensor> params;
   torch::optim::AdamW opt;
   int64_t step = 0, last_checkpoint = -1;
+  BucketWindow window;
   std::vector<TrainingExample> val;
   TrainResult result;
 
@@ -638,7 +676,7 @@ struct TrainRun {
     const double wait0 = loader.wait_seconds();
     // the whole step's samples first: the loss weights need the step's counts
     LossSums counts;
-    auto micro = gather_step(loader, cfg, step, counts);
+    auto micro = gather_step(loader, cfg, step, counts, window);
     if (group) {
       const double stops = all_reduce_counts(*group, counts, stop_requested);
       if (stops > 0) {
@@ -706,7 +744,7 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
   const SampleOptions so = sample_options(cfg);
   SampleLoader loader(*data.train, data.train_items, so, cfg.seed, cfg.loader_threads, cfg.prefetch, run.rank,
                       run.world, cfg.batch);
-  loader.start_at(run.step * cfg.batch * cfg.accumulate);
+  loader.start_at((run.step / window_steps(cfg)) * window_steps(cfg) * cfg.batch * cfg.accumulate);
   run.val = validation_examples(cfg, data, so, run.rank, run.world);
 
   const bool tty = ::isatty(fileno(stderr));

@@ -173,6 +173,7 @@ TEST(TrainLoop, BucketingAndSplitAttentionKeepTheSteps) {
   TrainConfig c = small_config();
   c.steps = 2, c.batch = 2, c.accumulate = 2, c.val_every = 2, c.checkpoint_every = 2, c.val_samples = 3;
   c.bf16 = false;  // fp32: differences are rounding only
+  c.bucket_steps = 1;  // sorted within each step only: every step keeps its samples
   RunData run(c);
   std::vector<TrainResult> r;
   std::vector<std::string> dirs;
@@ -202,6 +203,25 @@ TEST(TrainLoop, BucketingAndSplitAttentionKeepTheSteps) {
   std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("point-cloud gain"), std::string::npos);
   for (auto& d : dirs) fs::remove_all(d);
+}
+
+// Bucketing across steps (windows of 3 steps sorted by length together): a run resumed in
+// the middle of a window repeats the uninterrupted run's losses exactly.
+TEST(TrainLoop, BucketWindowsResumeExactly) {
+  TrainConfig c = small_config();
+  c.steps = 5, c.batch = 2, c.accumulate = 1, c.bucket_steps = 3, c.checkpoint_every = 100, c.val_samples = 0;
+  RunData run(c);
+  const std::string straight = temp_dir("window_straight"), split = temp_dir("window_split");
+  TrainResult a = train_model(c, run.data, straight, false);
+  TrainHooks stop;
+  stop.stop_after = 2;  // inside the first window
+  train_model(c, run.data, split, false, nullptr, stop);
+  TrainResult b = train_model(c, run.data, split, true);
+  ASSERT_EQ(a.steps.size(), 5u);
+  ASSERT_EQ(b.steps.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(a.steps[i + 2].loss, b.steps[i].loss) << "step " << i + 3;
+  fs::remove_all(straight);
+  fs::remove_all(split);
 }
 
 TEST(TrainLoop, ResumeRefusesAMismatchedCheckpoint) {
@@ -323,6 +343,7 @@ TEST(TrainLoop, TwoProcessesMatchOneProcessWithTheCombinedBatch) {
   {
     TrainConfig one = c;
     one.batch = 2;  // the combined batch of two ranks with batch 1
+    one.bucket_steps = 1;  // bucketing across steps regroups samples (ranks each bucket their own)
     write_file_atomic(cfg_path, train_config_to_json(one));
   }
   const std::string single = temp_dir("single"), multi = temp_dir("multi");

@@ -38,6 +38,7 @@ struct StepRecord {
   // backward, and clipping + optimizer (+ the gradient all-reduce with several ranks)
   double batch_s = 0, encoder_s = 0, embed_s = 0, decoder_s = 0, heads_s = 0, backward_s = 0, optimizer_s = 0;
   int64_t padded_tokens = 0;  // decoder positions computed, padding included (this rank)
+  double flops = 0;           // model FLOPs of the step's samples on this rank (3x forward_flops)
 };
 
 struct ValRecord {
