@@ -3,6 +3,8 @@
 // --by-target, the NLL split by what each target asks (STOP, a vertex already in the mesh, a
 // new vertex, EOS) and the point-cloud gain: how much worse the model does with another
 // mesh's point cloud, and with no point cloud at all (zero latents).
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 
@@ -124,6 +126,7 @@ int report_by_target(const ScoreArgs& a, TreeMeshGPTImpl& model, const std::vect
   for (auto& s : all) ptr.push_back(&s.example);
   TargetKindSums own, other, zero;
   ForwardOptions fo;
+  const bool progress = all.size() > 4 && ::isatty(fileno(stderr));
   // one example at a time (memory stays one sample's); the rolled pass pairs neighbours
   for (size_t i = 0; i < ptr.size(); ++i) {
     auto batch = make_training_batch({ptr[i]}, bits);
@@ -138,9 +141,9 @@ int report_by_target(const ScoreArgs& a, TreeMeshGPTImpl& model, const std::vect
       fo.cloud = CloudInput::Own;
       other.add(training_forward(model, b, fo), b);
     }
-    if (!a.json && all.size() > 4) std::fprintf(stderr, "\rscore: %zu/%zu", i + 1, all.size());
+    if (progress) std::fprintf(stderr, "\rscore: %zu/%zu", i + 1, all.size());
   }
-  if (!a.json && all.size() > 4) std::fprintf(stderr, "\n");
+  if (progress) std::fprintf(stderr, "\n");
   const double base = sums_per_position(own);
   ordered_json j;
   j["examples"] = all.size();
