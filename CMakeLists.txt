@@ -29,8 +29,15 @@ find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 
-# tcmalloc: glibc malloc makes LibTorch steps several times slower (page faults).
-find_library(TCMALLOC_LIB NAMES tcmalloc_minimal libtcmalloc_minimal.so.4)
+# tcmalloc: glibc malloc makes LibTorch steps several times slower (page faults). Not in a
+# sanitizer build: ASan brings its own allocator, and tcmalloc's start-up registration is
+# reported as a leak in every process.
+if(TREEMESH_SANITIZE)
+  unset(TCMALLOC_LIB CACHE)
+  set(TCMALLOC_LIB "")
+else()
+  find_library(TCMALLOC_LIB NAMES tcmalloc_minimal libtcmalloc_minimal.so.4)
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 

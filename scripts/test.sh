@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # The whole test suite: installs dependencies (Debian packages), builds, runs ctest.
-# TREEMESH_SANITIZE_TESTS=1 also runs the core tests under AddressSanitizer +
-# UndefinedBehaviorSanitizer (scripts/test-sanitize.sh, a second build in build-asan/).
+# Then the core tests (the fuzz replays and hostile-input tests among them) again under
+# AddressSanitizer + UndefinedBehaviorSanitizer (scripts/test-sanitize.sh, a second build in
+# build-asan/); TREEMESH_SANITIZE_TESTS=0 skips that part.
 # Usage (as root on Debian 12): scripts/test.sh [ctest args, e.g. -L core]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh
 ctest --test-dir build --output-on-failure --timeout 600 -j 2 "$@"
-if [ "${TREEMESH_SANITIZE_TESTS:-0}" = 1 ]; then
+if [ "${TREEMESH_SANITIZE_TESTS:-1}" = 1 ]; then
   scripts/test-sanitize.sh
 fi

@@ -1,6 +1,7 @@
 #include <png.h>
 
 #include <cstring>
+#include <memory>
 
 #include "treemesh/error.hpp"
 #include "treemesh/eval/render.hpp"
@@ -52,7 +53,15 @@ Image decode_png(const std::string& bytes, const std::string& where) {
   std::string error;
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &error, png_error_fn, png_warning_fn);
   png_infop info = png_create_info_struct(png);
-  Image img;
+  // Everything the read allocates lives behind a pointer set before setjmp: a libpng error
+  // longjmps back here, past any object constructed later in this frame, whose destructor
+  // would never run (an error on a truncated image leaked the row table, ASan found it).
+  struct ReadState {
+    Image img;
+    std::vector<png_bytep> rows;
+  };
+  const auto state = std::make_unique<ReadState>();
+  Image& img = state->img;
   ReadCursor cursor{&bytes, 0};
   if (setjmp(png_jmpbuf(png))) {
     png_destroy_read_struct(&png, &info, nullptr);
@@ -76,12 +85,13 @@ Image decode_png(const std::string& bytes, const std::string& where) {
   img.height = static_cast<int>(png_get_image_height(png, info));
   if (png_get_rowbytes(png, info) != 3 * static_cast<size_t>(img.width)) png_error(png, "unexpected row layout");
   img.rgb.resize(3 * static_cast<size_t>(img.width) * img.height);
-  std::vector<png_bytep> rows(img.height);
+  std::vector<png_bytep>& rows = state->rows;
+  rows.assign(static_cast<size_t>(img.height), nullptr);
   for (int y = 0; y < img.height; ++y) rows[y] = img.rgb.data() + 3 * static_cast<size_t>(y) * img.width;
   png_read_image(png, rows.data());
   png_read_end(png, nullptr);
   png_destroy_read_struct(&png, &info, nullptr);
-  return img;
+  return std::move(img);
 }
 
 }  // namespace treemesh::eval
