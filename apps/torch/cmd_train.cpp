@@ -141,6 +141,8 @@ const bool train_registered = cli::add_command(
       run.add(sub, "--steps", &TrainConfig::steps, "optimizer steps in total (raise it with --resume to train longer)");
       fresh.add(sub, "--batch", &TrainConfig::batch, "samples per micro-batch per process");
       fresh.add(sub, "--accumulate", &TrainConfig::accumulate, "micro-batches per optimizer step");
+      fresh.add(sub, "--bucket-steps", &TrainConfig::bucket_steps,
+                "with --batch > 1: sort the samples of this many steps by length together (less padding)");
       a->lr = fresh.add(sub, "--lr", &TrainConfig::lr, "peak learning rate");
       fresh.add(sub, "--warmup", &TrainConfig::warmup, "linear warm-up steps");
       fresh.add(sub, "--max-faces", &TrainConfig::max_faces, "skip samples with more faces");

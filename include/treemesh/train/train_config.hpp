@@ -36,8 +36,8 @@ struct TrainConfig {
   bool bf16 = true;                  // bf16 autocast for the forward
   std::string attention = "split";   // "split" (skip the masked block) or "full" (masked square)
   bool bucket = true;                // with batch > 1: micro-batches of similar lengths (below)
-  int64_t bucket_steps = 8;          // the samples of this many consecutive steps are sorted by
-                                     // length and cut into steps (in a seeded order); 1 = within a step
+  int64_t bucket_steps = 1;          // > 1: the samples of this many consecutive steps are sorted
+                                     // by length together and cut into steps (in a seeded order)
   uint64_t seed = 0;
   double stop_loss = 0;              // > 0: stop once the mean loss of the last 10 steps is below
   // bookkeeping
