@@ -73,7 +73,7 @@ std::vector<Scored> examples_from_dataset(const ScoreArgs& a, const ModelConfig&
   if (items.empty()) fail("{}: split '{}' is empty", a.data, a.split);
   for (size_t i = 0; i < items.size() && int64_t(out.size()) < a.limit; ++i) {
     try {
-      auto p = prepare_sample(source->load(items[i]), so, mix_seed({a.seed, 0x7a1ull, uint64_t(i)}));
+      auto p = prepare_sample(source->load(items[i]), so, validation_sample_seed(a.seed, int64_t(i)));
       Scored s;
       s.name = source->name(items[i]);
       s.faces = p.faces;
@@ -113,12 +113,6 @@ ordered_json plain_report(const Scored& s, const LossParts& loss) {
   return j;
 }
 
-double sums_per_position(const TargetKindSums& s) {
-  double n = 0, t = 0;
-  for (int k = 0; k < kTargetKinds; ++k) n += s.count[k], t += s.z[k] + s.y[k] + s.x[k];
-  return n > 0 ? t / n : NAN;
-}
-
 // By-target table and point-cloud gains over all examples. The other-cloud pass gives
 // example i the cloud of example i - 1 (cyclically); it needs two or more examples.
 int report_by_target(const ScoreArgs& a, TreeMeshGPTImpl& model, const std::vector<Scored>& all, int bits) {
@@ -144,7 +138,7 @@ int report_by_target(const ScoreArgs& a, TreeMeshGPTImpl& model, const std::vect
     if (progress) std::fprintf(stderr, "\rscore: %zu/%zu", i + 1, all.size());
   }
   if (progress) std::fprintf(stderr, "\n");
-  const double base = sums_per_position(own);
+  const double base = own.per_position();
   ordered_json j;
   j["examples"] = all.size();
   j["model"] = a.model.model;
@@ -161,8 +155,8 @@ int report_by_target(const ScoreArgs& a, TreeMeshGPTImpl& model, const std::vect
     kinds[target_kind_name(TargetKind(k))] = e;
   }
   j["by_target"] = kinds;
-  const double other_nll = ptr.size() >= 2 ? sums_per_position(other) : NAN;
-  const double zero_nll = sums_per_position(zero);
+  const double other_nll = ptr.size() >= 2 ? other.per_position() : NAN;
+  const double zero_nll = zero.per_position();
   if (std::isfinite(other_nll)) j["gain_other_cloud"] = other_nll - base;
   j["gain_zero_latents"] = zero_nll - base;
   if (a.json) {

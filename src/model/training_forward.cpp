@@ -2,6 +2,7 @@
 #include "treemesh/model/training_forward.hpp"
 
 #include <chrono>
+#include <cmath>
 
 #include "treemesh/error.hpp"
 
@@ -175,5 +176,11 @@ void TargetKindSums::add(const LossParts& parts, const TrainingBatch& batch) {
 }
 
 double TargetKindSums::mean(int k) const { return count[k] > 0 ? (z[k] + y[k] + x[k]) / count[k] : 0.0; }
+
+double TargetKindSums::per_position() const {
+  double n = 0, sum = 0;
+  for (int k = 0; k < kTargetKinds; ++k) n += count[k], sum += z[k] + y[k] + x[k];
+  return n > 0 ? sum / n : NAN;
+}
 
 }  // namespace treemesh

@@ -340,7 +340,7 @@ std::vector<TrainingExample> validation_examples(const TrainConfig& cfg, const T
   for (int64_t i = rank; i < n; i += world) {
     try {
       val.push_back(to_example(
-          prepare_sample(data.val->load(data.val_items[size_t(i)]), vo, mix_seed({cfg.seed, 0x7a1ull, uint64_t(i)}))));
+          prepare_sample(data.val->load(data.val_items[size_t(i)]), vo, validation_sample_seed(cfg.seed, i))));
     } catch (const Error& e) {
       if (rank == 0)
         std::fprintf(stderr, "train: validation sample %s skipped: %s\n",
@@ -533,13 +533,11 @@ void fill_signals(TargetKindSums (&by)[4], ProcessGroup* group, ValRecord& vr) {
   }
   double per_pos[4];
   for (int c = 0; c < 4; ++c) {
-    double n = 0, sum = 0;
     for (int k = 0; k < kTargetKinds; ++k) {
       const double* f = &flat[size_t((c * kTargetKinds + k) * 4)];
       by[c].count[k] = f[0], by[c].z[k] = f[1], by[c].y[k] = f[2], by[c].x[k] = f[3];
-      n += f[0], sum += f[1] + f[2] + f[3];
     }
-    per_pos[c] = n > 0 ? sum / n : NAN;
+    per_pos[c] = by[c].per_position();
   }
   auto kind_mean = [&](TargetKind k) { return by[0].count[int(k)] > 0 ? by[0].mean(int(k)) : NAN; };
   vr.nll_stop = kind_mean(TargetKind::Stop), vr.nll_copy = kind_mean(TargetKind::Copy);

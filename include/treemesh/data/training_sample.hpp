@@ -58,4 +58,10 @@ PreparedSample prepare_sample(const Mesh& mesh, const SampleOptions& opt, uint64
 // A 64-bit mix of several integers (splitmix64 chain), for per-sample seeds. [O(n)]
 uint64_t mix_seed(std::initializer_list<uint64_t> parts);
 
+// The seed of validation sample i of a run with seed `run_seed` (the trainer's validation and
+// `score --data` prepare the same samples from it). [O(1)]
+inline uint64_t validation_sample_seed(uint64_t run_seed, int64_t i) {
+  return mix_seed({run_seed, 0x7a1ull, uint64_t(i)});
+}
+
 }  // namespace treemesh

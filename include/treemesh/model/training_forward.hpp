@@ -88,6 +88,7 @@ struct TargetKindSums {
   double count[kTargetKinds] = {}, z[kTargetKinds] = {}, y[kTargetKinds] = {}, x[kTargetKinds] = {};
   void add(const LossParts& parts, const TrainingBatch& batch);
   double mean(int kind) const;  // (z + y + x) / count of the kind, 0 when empty
+  double per_position() const;  // (z + y + x) / count over every kind, NaN when empty
 };
 
 }  // namespace treemesh
