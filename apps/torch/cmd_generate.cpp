@@ -21,10 +21,13 @@
 #include "treemesh/error.hpp"
 #include "treemesh/util/sha256.hpp"
 #include "treemesh/version.hpp"
+#include "treemesh/eval/metrics.hpp"
 #include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/mesh/formats/point_cloud.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/orient.hpp"
+#include "treemesh/mesh/sampling.hpp"
+#include "treemesh/token/tree_sequence.hpp"
 #include "treemesh/model/generate.hpp"
 #include "treemesh/model/point_input.hpp"
 
@@ -48,6 +51,9 @@ struct GenerateArgs {
   int64_t points = 0;
   std::string sampling = "uniform";
   int64_t max_faces = 0, max_steps = 0, decimate = 0;
+  int64_t samples = 1, best_of = 0;  // --samples N writes every sample, --best-of N the best
+  std::string trace;
+  bool reference_resampling = false;
   bool keep_border = false;
   bool quiet = false, no_fix_normals = false, json = false, keep_frame = false, no_normalize = false;
   SamplingParams sampler;  // the sampling options write straight into it
@@ -59,6 +65,12 @@ struct GenerateArgs {
 struct Job {
   std::string input, output, points;
 };
+
+// Sample k's file of --samples N: OUT_k.EXT. [O(1)]
+std::string sample_path(const std::string& output, int64_t k) {
+  const fs::path p(output);
+  return (p.parent_path() / (p.stem().string() + "_" + std::to_string(k) + p.extension().string())).string();
+}
 
 bool is_input_file(const fs::path& p) {
   std::error_code ec;
@@ -109,7 +121,16 @@ std::vector<Job> plan_jobs(const GenerateArgs& a) {
     fs::create_directories(a.output);
     if (!a.save_points.empty()) fs::create_directories(a.save_points);
   }
-  for (const Job& j : jobs) cli::check_output_file(j.output, files, {});
+  for (const Job& j : jobs) {
+    if (a.samples > 1)
+      for (int64_t k = 0; k < a.samples; ++k) cli::check_output_file(sample_path(j.output, k), files, {});
+    else
+      cli::check_output_file(j.output, files, {});
+  }
+  if (!a.trace.empty()) {
+    if (jobs.size() != 1) usage_fail("--trace {}: one input only (got {})", a.trace, jobs.size());
+    cli::check_output_file(a.trace, files, {"jsonl"});
+  }
   if (!a.save_points.empty() && single) {
     const std::string ext = extension_of(a.save_points);
     if (ext != "ply" && ext != "xyz") usage_fail("--save-points {}: use a .ply or .xyz file name", a.save_points);
@@ -143,6 +164,44 @@ void write_points(const std::vector<Point3f>& pts, const std::string& path) {
   write_mesh(cloud, path, {{"content", "treemesh generate: the model's input points (normalized)"}});
 }
 
+// Chamfer distance (mean of both directions, not squared) between a generated mesh and the
+// points it was generated from, over as many surface samples as there are points (seed 0):
+// --best-of's ranking, in the model's frame. [O(n log n)]
+double chamfer_to_points(const Mesh& m, const std::vector<Point3f>& cloud) {
+  std::vector<Vec3> pts;
+  pts.reserve(cloud.size());
+  for (auto& p : cloud) pts.push_back({p[0], p[1], p[2]});
+  const std::vector<Vec3> on_mesh = sample_surface_points(m, int64_t(pts.size()), 0);
+  return 0.5 * (eval::mean_nearest_distance(on_mesh, pts) + eval::mean_nearest_distance(pts, on_mesh));
+}
+
+// One --trace line. [O(top-k)]
+std::string trace_line(const TraceStep& t) {
+  nlohmann::ordered_json j;
+  j["sample"] = t.sample;
+  j["step"] = t.step;
+  j["slot"] = t.slot;
+  j["input"] = t.kind == 0 ? "sos" : t.kind == 1 ? "sos2" : "edge";
+  j["u"] = t.u;
+  j["v"] = t.v;
+  j["temperature"] = t.temperature;
+  j["eos_bias"] = t.eos_bias;
+  nlohmann::ordered_json top = nlohmann::ordered_json::array();
+  for (auto& [c, l] : t.z_top) top.push_back({c, l});
+  j["z_top"] = top;
+  j["stop_logit"] = t.stop_logit;
+  j["eos_logit"] = t.eos_logit;
+  j["z"] = t.z;
+  j["y"] = t.y;
+  j["x"] = t.x;
+  j["target"] = t.target == kStop ? nlohmann::ordered_json("stop")
+                : t.target == kEos ? nlohmann::ordered_json("eos")
+                                   : nlohmann::ordered_json(t.target);
+  j["resamples"] = t.resamples;
+  if (t.rerun) j["rerun"] = true;
+  return j.dump() + "\n";
+}
+
 nlohmann::ordered_json settings_json(const GenerateArgs& a, const PointInputOptions& pin) {
   nlohmann::ordered_json s;
   s["version"] = a.version.empty() ? nullptr : nlohmann::ordered_json(a.version);
@@ -159,6 +218,9 @@ nlohmann::ordered_json settings_json(const GenerateArgs& a, const PointInputOpti
   s["fix_normals"] = !a.no_fix_normals;
   s["keep_frame"] = a.keep_frame;
   s["normalize"] = !a.no_normalize;
+  s["samples"] = std::max(a.samples, a.best_of);
+  s["best_of"] = a.best_of;
+  s["reference_resampling"] = a.reference_resampling;
   s["up"] = a.up.empty() ? nullptr : nlohmann::ordered_json(a.up);
   s["model_up"] = to_string(pin.model_up);
   s["dtype"] = a.model.dtype;
@@ -213,74 +275,114 @@ int run_generate(GenerateArgs a) {
 
     GenerateOptions opt;
     opt.seed = a.seed;
+    opt.samples = std::max(a.samples, a.best_of);
     opt.sampling = a.sampler;
     opt.max_faces = a.max_faces;
     opt.max_steps = a.max_steps;
+    opt.reference_resampling = a.reference_resampling;
     opt.interrupt = &g_interrupt;
+    std::string trace;
+    if (!a.trace.empty()) opt.trace = [&trace](const TraceStep& t) { trace += trace_line(t); };
     auto last_line = std::chrono::steady_clock::now();
     if (!a.quiet)
-      opt.progress = [tty, &last_line](const GenerateProgress& p) {
+      opt.progress = [tty, &last_line, samples = opt.samples](const GenerateProgress& p) {
         // On a terminal: one line redrawn in place. On a pipe or file: a line every 5 s.
         if (!tty) {
           auto now = std::chrono::steady_clock::now();
           if (now - last_line < std::chrono::seconds(5)) return;
           last_line = now;
         }
-        std::fprintf(stderr, "%sfaces %lld | steps %lld | %.1f tokens/s | stack %lld | components %lld%s",
+        const std::string running =
+            samples > 1 ? fmt::format(" | {} of {} samples running", p.running, samples) : std::string();
+        std::fprintf(stderr, "%sfaces %lld | steps %lld | %.1f tokens/s | stack %lld | components %lld%s%s",
                      tty ? "\r" : "", (long long)p.faces, (long long)p.steps, p.tokens_per_second,
-                     (long long)p.stack_depth, (long long)p.components, tty ? "   " : "\n");
+                     (long long)p.stack_depth, (long long)p.components, running.c_str(), tty ? "   " : "\n");
         std::fflush(stderr);
       };
-    GenerateResult r = generate_mesh(*loaded.model, points, opt);
+    std::vector<GenerateResult> results = generate_meshes(*loaded.model, points, opt);
     if (!a.quiet && tty) std::fprintf(stderr, "\n");
-    Mesh out = assemble_output(r.mesh);
-    if (out.F.empty()) {
-      std::fprintf(stderr, "treemesh: error: %s: no faces generated (%lld steps, stopped by %s)\n", job.input.c_str(),
-                   (long long)r.steps, r.stop_reason.c_str());
-      ++failures;
-      continue;
-    }
-    if (!a.no_fix_normals) {  // the reference's final trimesh fix_normals()
-      OrientReport o = fix_normals(out);
-      if (!a.quiet && (o.flipped || o.inverted))
-        std::fprintf(stderr, "fix-normals: %lld faces flipped for consistent winding%s\n", (long long)o.flipped,
-                     o.inverted ? ", then all inverted (negative volume)" : "");
-    }
-    if (a.keep_frame)
-      for (Vec3& v : out.V) v = in.frame.to_input(v);
-    turn_up(out, pin.model_up, pin.input_up);  // back to the input's up axis
-    MeshMetadata provenance = {{"generator", std::string("treemesh generate ") + kVersion},
-                               {"input", job.input},
-                               {"model", model_file},
-                               {"model_sha256", model_hash.empty() ? "none (not a file)" : model_hash},
-                               {"seed", std::to_string(a.seed)},
-                               {"stop_reason", r.stop_reason},
-                               {"settings", settings_json(a, pin).dump()}};
-    write_mesh(out, job.output, provenance);
-    const double tps = double(r.steps) / std::max(1e-9, r.seconds);
-    if (a.json) {
-      nlohmann::ordered_json s;
-      s["input"] = job.input;
-      s["output"] = job.output;
-      s["faces"] = out.F.size();
-      s["vertices"] = out.V.size();
-      s["steps"] = r.steps;
-      s["seconds"] = r.seconds;
-      s["tokens_per_s"] = tps;
-      s["stop_reason"] = r.stop_reason;
-      s["interrupted"] = r.interrupted;
-      s["model"] = model_file;
-      s["model_sha256"] = model_hash.empty() ? nullptr : nlohmann::ordered_json(model_hash);
-      s["seed"] = a.seed;
-      s["input_faces"] = in.input_faces;
-      s["decimated_faces"] = in.decimated_faces;
-      if (!job.points.empty()) s["points_file"] = job.points;
-      s["settings"] = settings_json(a, pin);
-      std::printf("%s\n", s.dump().c_str());
+    if (!a.trace.empty()) write_file_atomic(a.trace, trace);
+    // The meshes as made (the model's frame), then --best-of's choice among them.
+    std::vector<Mesh> meshes;
+    for (const GenerateResult& r : results) meshes.push_back(assemble_output(r.mesh));
+    std::vector<int64_t> chosen;  // sample indices to write
+    std::vector<double> cd(results.size(), -1);
+    if (a.best_of > 0) {
+      int64_t best = -1;
+      for (size_t k = 0; k < meshes.size(); ++k) {
+        if (meshes[k].F.empty()) continue;
+        cd[k] = chamfer_to_points(meshes[k], in.points);
+        if (best < 0 || cd[k] < cd[best]) best = int64_t(k);
+      }
+      if (best >= 0) chosen.push_back(best);
+      if (!a.quiet && best >= 0)
+        std::fprintf(stderr, "best of %zu: sample %lld (seed %llu), chamfer %.5f to the input points\n", results.size(),
+                     (long long)best, (unsigned long long)(a.seed + uint64_t(best)), cd[best]);
     } else {
-      std::printf("%s: %zu faces, %zu vertices, %lld steps in %.1f s (%.1f tokens/s), stopped by %s\n",
-                  job.output.c_str(), out.F.size(), out.V.size(), (long long)r.steps, r.seconds, tps,
-                  r.stop_reason.c_str());
+      for (size_t k = 0; k < results.size(); ++k) chosen.push_back(int64_t(k));
+    }
+    bool wrote = false;
+    for (int64_t k : chosen) {
+      const GenerateResult& r = results[size_t(k)];
+      Mesh out = std::move(meshes[size_t(k)]);
+      const std::string path = a.samples > 1 ? sample_path(job.output, k) : job.output;
+      const uint64_t seed = a.seed + uint64_t(k);
+      if (out.F.empty()) {
+        std::fprintf(stderr, "treemesh: error: %s: no faces generated%s (%lld steps, stopped by %s)\n", job.input.c_str(),
+                     results.size() > 1 ? fmt::format(" by sample {}", k).c_str() : "", (long long)r.steps,
+                     r.stop_reason.c_str());
+        continue;
+      }
+      if (!a.no_fix_normals) {  // the reference's final trimesh fix_normals()
+        OrientReport o = fix_normals(out);
+        if (!a.quiet && (o.flipped || o.inverted))
+          std::fprintf(stderr, "fix-normals: %lld faces flipped for consistent winding%s\n", (long long)o.flipped,
+                       o.inverted ? ", then all inverted (negative volume)" : "");
+      }
+      if (a.keep_frame)
+        for (Vec3& v : out.V) v = in.frame.to_input(v);
+      turn_up(out, pin.model_up, pin.input_up);  // back to the input's up axis
+      MeshMetadata provenance = {{"generator", std::string("treemesh generate ") + kVersion},
+                                 {"input", job.input},
+                                 {"model", model_file},
+                                 {"model_sha256", model_hash.empty() ? "none (not a file)" : model_hash},
+                                 {"seed", std::to_string(seed)},
+                                 {"stop_reason", r.stop_reason},
+                                 {"settings", settings_json(a, pin).dump()}};
+      write_mesh(out, path, provenance);
+      wrote = true;
+      const double tps = double(r.steps) / std::max(1e-9, r.seconds);
+      if (a.json) {
+        nlohmann::ordered_json s;
+        s["input"] = job.input;
+        s["output"] = path;
+        s["faces"] = out.F.size();
+        s["vertices"] = out.V.size();
+        s["steps"] = r.steps;
+        s["seconds"] = r.seconds;
+        s["tokens_per_s"] = tps;
+        s["stop_reason"] = r.stop_reason;
+        s["interrupted"] = r.interrupted;
+        s["model"] = model_file;
+        s["model_sha256"] = model_hash.empty() ? nullptr : nlohmann::ordered_json(model_hash);
+        s["seed"] = seed;
+        if (results.size() > 1) s["sample"] = k;
+        if (cd[size_t(k)] >= 0) s["chamfer_to_points"] = cd[size_t(k)];
+        s["input_faces"] = in.input_faces;
+        s["decimated_faces"] = in.decimated_faces;
+        if (!job.points.empty()) s["points_file"] = job.points;
+        s["settings"] = settings_json(a, pin);
+        std::printf("%s\n", s.dump().c_str());
+      } else {
+        std::printf("%s: %zu faces, %zu vertices, %lld steps in %.1f s (%.1f tokens/s), stopped by %s\n", path.c_str(),
+                    out.F.size(), out.V.size(), (long long)r.steps, r.seconds, tps, r.stop_reason.c_str());
+      }
+    }
+    if (!wrote) {
+      if (results.size() > 1)
+        std::fprintf(stderr, "treemesh: error: %s: none of %zu samples generated faces\n", job.input.c_str(),
+                     results.size());
+      ++failures;
     }
     std::fflush(stdout);
   }
@@ -355,6 +457,21 @@ const bool registered = add_command(
   sub.add_flag("--ignore-eos", a->sampler.ignore_eos, "never end by EOS: run to --max-steps / --max-faces");
   sub.add_flag("--no-fix-normals", a->no_fix_normals,
                "keep the generated winding (default: make it consistent, then outward, as the reference)");
+  sub.add_option("--samples", a->samples,
+                 "decode N samples (seeds SEED..SEED+N-1, one point cloud) together in one batched decode and write "
+                 "each as OUT_k.EXT; each is the mesh --seed SEED+k alone gives for the same points")
+      ->check(CLI::Range(int64_t{1}, kDecodeBatchRows));
+  sub.add_option("--best-of", a->best_of,
+                 "decode N samples together (as --samples) and write only the one closest to the input points "
+                 "(Chamfer distance, the paper's best-of-N)")
+      ->check(CLI::Range(int64_t{1}, kDecodeBatchRows))
+      ->excludes("--samples");
+  sub.add_option("--trace", a->trace,
+                 "write every step (input, the top-k raw z logits, the STOP and EOS logits, the draw, the target) "
+                 "as JSON lines to FILE (.jsonl)");
+  sub.add_flag("--reference-resampling", a->reference_resampling,
+               "re-sample a duplicate face (empty stack) as the reference does: decode the same input again on the "
+               "cache that holds it and keep both entries (docs/model.md)");
   sub.add_flag("--json", a->json, "print one JSON summary per input on stdout instead of the summary line");
   sub.add_flag("--quiet,-q", a->quiet, "no progress line");
   return [a] { return run_generate(*a); };

@@ -5,6 +5,7 @@
 
 // GCC 12 warns about the undefined upper half inside _mm512_reduce_add_ps itself
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 
 #include <algorithm>
 #include <cmath>
@@ -37,75 +38,130 @@ inline uint16_t float_to_bf16(float f) {
 struct Bf16Job {
   const uint16_t *W, *x, *b;
   uint16_t* y;
-  int64_t in;
+  int64_t in, n, out;  // x [n, in], y [n, out]
 };
 
-// R rows from r: R accumulators over the shared x, each row stream prefetched 512 bytes
-// ahead (8 rows with that distance measured best here: about 20% over 4 rows without).
-template <int R>
-__attribute__((target("avx512f,avx512bf16"))) inline void bf16_block(const Bf16Job& j, int64_t r, int64_t vec) {
+// R rows from r times NB inputs from b0: R x NB accumulators over the NB inputs, each row
+// stream prefetched 512 bytes ahead (8 rows with that distance measured best here: about
+// 20% over 4 rows without). Every (row, input) sum runs the same instructions in the same
+// order whatever R, NB and the row split are, so a batch gives each input bit for bit
+// what it would get alone.
+template <int R, int NB>
+__attribute__((target("avx512f,avx512bf16"))) inline void bf16_block(const Bf16Job& j, int64_t r, int64_t b0,
+                                                                     int64_t vec) {
   const int64_t in = j.in;
   const uint16_t* w0 = j.W + r * in;
-  __m512 acc[R];
-  for (int k = 0; k < R; ++k) acc[k] = _mm512_setzero_ps();
+  const uint16_t* x0 = j.x + b0 * in;
+  __m512 acc[R][NB];
+  for (int k = 0; k < R; ++k)
+    for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_setzero_ps();
   for (int64_t i = 0; i < vec; i += 32) {
-    const __m512bh xv = (__m512bh)_mm512_loadu_si512(j.x + i);
+    __m512bh xv[NB];
+    for (int b = 0; b < NB; ++b) xv[b] = (__m512bh)_mm512_loadu_si512(x0 + b * in + i);
     for (int k = 0; k < R; ++k) {
       _mm_prefetch(reinterpret_cast<const char*>(w0 + k * in + i + 256), _MM_HINT_T0);
-      acc[k] = _mm512_dpbf16_ps(acc[k], (__m512bh)_mm512_loadu_si512(w0 + k * in + i), xv);
+      const __m512bh wv = (__m512bh)_mm512_loadu_si512(w0 + k * in + i);
+      for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_dpbf16_ps(acc[k][b], wv, xv[b]);
     }
   }
-  for (int k = 0; k < R; ++k) {
-    float s = _mm512_reduce_add_ps(acc[k]);
-    for (int64_t i = vec; i < in; ++i) s += bf16_to_float(w0[k * in + i]) * bf16_to_float(j.x[i]);
-    if (j.b) s += bf16_to_float(j.b[r + k]);
-    j.y[r + k] = float_to_bf16(s);
-  }
+  for (int k = 0; k < R; ++k)
+    for (int b = 0; b < NB; ++b) {
+      float s = _mm512_reduce_add_ps(acc[k][b]);
+      for (int64_t i = vec; i < in; ++i) s += bf16_to_float(w0[k * in + i]) * bf16_to_float(x0[b * in + i]);
+      if (j.b) s += bf16_to_float(j.b[r + k]);
+      j.y[(b0 + b) * j.out + r + k] = float_to_bf16(s);
+    }
 }
 
+// Rows [r, end) against inputs [b0, b0 + NB): blocks of R rows, then single rows.
+template <int R, int NB>
+__attribute__((target("avx512f,avx512bf16"))) int64_t bf16_row_blocks(const Bf16Job& j, int64_t r, int64_t end,
+                                                                      int64_t b0, int64_t vec) {
+  for (; r + R <= end; r += R) bf16_block<R, NB>(j, r, b0, vec);
+  return r;
+}
+
+template <int NB>
+__attribute__((target("avx512f,avx512bf16"))) void bf16_rows_group(const Bf16Job& j, int64_t begin, int64_t end,
+                                                                   int64_t b0, int64_t vec) {
+  int64_t r = begin;
+  if constexpr (NB <= 2) r = bf16_row_blocks<8, NB>(j, r, end, b0, vec);
+  r = bf16_row_blocks<4, NB>(j, r, end, b0, vec);
+  bf16_row_blocks<1, NB>(j, r, end, b0, vec);
+}
+
+// Each weight row block is read from memory once and stays in cache for the input groups
+// after the first (groups of up to 4 inputs keep the accumulators in registers).
 __attribute__((target("avx512f,avx512bf16"))) void bf16_rows(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<Bf16Job*>(ctx);
   const int64_t vec = j.in / 32 * 32;
-  int64_t r = begin;
-  for (; r + 8 <= end; r += 8) bf16_block<8>(j, r, vec);
-  for (; r + 4 <= end; r += 4) bf16_block<4>(j, r, vec);
-  for (; r < end; ++r) bf16_block<1>(j, r, vec);
+  constexpr int64_t kBlock = 64;  // rows per pass over the input groups
+  for (int64_t r = begin; r < end; r += kBlock) {
+    const int64_t e = std::min(end, r + kBlock);
+    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
+      switch (std::min<int64_t>(4, j.n - b0)) {
+        case 1: bf16_rows_group<1>(j, r, e, b0, vec); break;
+        case 2: bf16_rows_group<2>(j, r, e, b0, vec); break;
+        case 3: bf16_rows_group<3>(j, r, e, b0, vec); break;
+        default: bf16_rows_group<4>(j, r, e, b0, vec); break;
+      }
+    }
+  }
 }
 
 struct F32Job {
   const float *W, *x, *b;
   float* y;
-  int64_t in;
+  int64_t in, n, out;  // x [n, in], y [n, out]
 };
+
+// The fp32 counterpart of bf16_block: one FMA accumulator per (row, input).
+template <int R, int NB>
+__attribute__((target("avx512f"))) inline void fp32_block(const F32Job& j, int64_t r, int64_t b0, int64_t vec) {
+  const int64_t in = j.in;
+  const float* w0 = j.W + r * in;
+  const float* x0 = j.x + b0 * in;
+  __m512 acc[R][NB];
+  for (int k = 0; k < R; ++k)
+    for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_setzero_ps();
+  for (int64_t i = 0; i < vec; i += 16) {
+    __m512 xv[NB];
+    for (int b = 0; b < NB; ++b) xv[b] = _mm512_loadu_ps(x0 + b * in + i);
+    for (int k = 0; k < R; ++k) {
+      const __m512 wv = _mm512_loadu_ps(w0 + k * in + i);
+      for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_fmadd_ps(wv, xv[b], acc[k][b]);
+    }
+  }
+  for (int k = 0; k < R; ++k)
+    for (int b = 0; b < NB; ++b) {
+      float s = _mm512_reduce_add_ps(acc[k][b]);
+      for (int64_t i = vec; i < in; ++i) s += w0[k * in + i] * x0[b * in + i];
+      j.y[(b0 + b) * j.out + r + k] = s + (j.b ? j.b[r + k] : 0.f);
+    }
+}
+
+template <int NB>
+__attribute__((target("avx512f"))) void fp32_rows_group(const F32Job& j, int64_t begin, int64_t end, int64_t b0,
+                                                        int64_t vec) {
+  int64_t r = begin;
+  for (; r + 4 <= end; r += 4) fp32_block<4, NB>(j, r, b0, vec);
+  for (; r < end; ++r) fp32_block<1, NB>(j, r, b0, vec);
+}
 
 __attribute__((target("avx512f"))) void fp32_rows(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<F32Job*>(ctx);
-  const int64_t in = j.in, vec = in / 16 * 16;
-  int64_t r = begin;
-  for (; r + 4 <= end; r += 4) {
-    __m512 a0 = _mm512_setzero_ps(), a1 = a0, a2 = a0, a3 = a0;
-    const float* w0 = j.W + r * in;
-    for (int64_t i = 0; i < vec; i += 16) {
-      __m512 xv = _mm512_loadu_ps(j.x + i);
-      a0 = _mm512_fmadd_ps(_mm512_loadu_ps(w0 + i), xv, a0);
-      a1 = _mm512_fmadd_ps(_mm512_loadu_ps(w0 + in + i), xv, a1);
-      a2 = _mm512_fmadd_ps(_mm512_loadu_ps(w0 + 2 * in + i), xv, a2);
-      a3 = _mm512_fmadd_ps(_mm512_loadu_ps(w0 + 3 * in + i), xv, a3);
+  const int64_t vec = j.in / 16 * 16;
+  constexpr int64_t kBlock = 32;
+  for (int64_t r = begin; r < end; r += kBlock) {
+    const int64_t e = std::min(end, r + kBlock);
+    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
+      switch (std::min<int64_t>(4, j.n - b0)) {
+        case 1: fp32_rows_group<1>(j, r, e, b0, vec); break;
+        case 2: fp32_rows_group<2>(j, r, e, b0, vec); break;
+        case 3: fp32_rows_group<3>(j, r, e, b0, vec); break;
+        default: fp32_rows_group<4>(j, r, e, b0, vec); break;
+      }
     }
-    float s[4] = {_mm512_reduce_add_ps(a0), _mm512_reduce_add_ps(a1), _mm512_reduce_add_ps(a2),
-                  _mm512_reduce_add_ps(a3)};
-    for (int k = 0; k < 4; ++k) {
-      for (int64_t i = vec; i < in; ++i) s[k] += w0[k * in + i] * j.x[i];
-      j.y[r + k] = s[k] + (j.b ? j.b[r + k] : 0.f);
-    }
-  }
-  for (; r < end; ++r) {
-    __m512 a = _mm512_setzero_ps();
-    const float* w = j.W + r * in;
-    for (int64_t i = 0; i < vec; i += 16) a = _mm512_fmadd_ps(_mm512_loadu_ps(w + i), _mm512_loadu_ps(j.x + i), a);
-    float s = _mm512_reduce_add_ps(a);
-    for (int64_t i = vec; i < in; ++i) s += w[i] * j.x[i];
-    j.y[r] = s + (j.b ? j.b[r] : 0.f);
   }
 }
 
@@ -147,86 +203,151 @@ __attribute__((target("avx512f"))) inline __m512 exp_nonpositive(__m512 x) {
 
 template <class R>
 struct AttendJob {
-  const typename R::T *K, *V;
-  const float* q;
-  float *out, *scratch;
-  int64_t capacity, len, width;
+  const typename R::T *K, *V;  // [heads, slots, width]
+  int64_t slots, prefix, tail_stride;
+  const int64_t* rows;  // [n] the queries' sequences
+  const int64_t* lens;  // [n] the queries' slot counts
+  int64_t n;
+  const float* q;  // [n, heads * width]
+  float *out, *scratch;  // out [n, heads * width], scratch [n, heads, len_stride]
+  int64_t heads, len_stride, width;
   float scale;
+  // Slot t of query b: the shared prefix below `prefix`, else its own tail.
+  int64_t slot(int64_t b, int64_t t) const { return t < prefix ? t : t + rows[b] * tail_stride; }
 };
 
-// One head per call of the body: scores = K q, softmax, out = sum p_t V_t; fp32 arithmetic
-// whatever the cache's element type. [O(len * width)]
+// Scores of T key rows [t, t + T) (slots from t0) against NB queries: p_b[t] = (K_t . q_b)
+// * scale, one accumulator per (row, query), the same instructions for every row and
+// query whatever T and NB are. [O(T NB width)]
+template <class R, int T, int NB>
+__attribute__((target("avx512f"))) inline void score_rows(const AttendJob<R>& j, const typename R::T* K,
+                                                          const float* const* q, float* const* p, int64_t t) {
+  const int64_t W = j.width, vec = W / R::kLanes * R::kLanes;
+  __m512 acc[T][NB];
+  for (int r = 0; r < T; ++r)
+    for (int b = 0; b < NB; ++b) acc[r][b] = _mm512_setzero_ps();
+  for (int64_t i = 0; i < vec; i += R::kLanes) {
+    __m512 qv[NB];
+    for (int b = 0; b < NB; ++b) qv[b] = _mm512_loadu_ps(q[b] + i);
+    for (int r = 0; r < T; ++r) {
+      const __m512 kv = R::load(K + r * W + i);
+      for (int b = 0; b < NB; ++b) acc[r][b] = _mm512_fmadd_ps(kv, qv[b], acc[r][b]);
+    }
+  }
+  for (int r = 0; r < T; ++r)
+    for (int b = 0; b < NB; ++b) {
+      float s = _mm512_reduce_add_ps(acc[r][b]);
+      for (int64_t i = vec; i < W; ++i) s += R::scalar(K[r * W + i]) * q[b][i];
+      p[b][t + r] = s * j.scale;
+    }
+}
+
+// Scores of slots [t0, t1) of the row block starting at K (row t0) for NB queries.
+template <class R, int NB>
+__attribute__((target("avx512f"))) void score_range(const AttendJob<R>& j, const typename R::T* K,
+                                                    const float* const* q, float* const* p, int64_t t0, int64_t t1) {
+  int64_t t = t0;
+  for (; t + 4 <= t1; t += 4) score_rows<R, 4, NB>(j, K + (t - t0) * j.width, q, p, t);
+  for (; t < t1; ++t) score_rows<R, 1, NB>(j, K + (t - t0) * j.width, q, p, t);
+}
+
+// p <- exp(p - max) / nothing; returns 1 / sum. The same order for every query. [O(len)]
+__attribute__((target("avx512f"))) inline float softmax_in_place(float* p, int64_t len) {
+  float m = -INFINITY;
+  for (int64_t t = 0; t < len; ++t) m = std::max(m, p[t]);
+  const __m512 mv = _mm512_set1_ps(m);
+  __m512 sum = _mm512_setzero_ps();
+  int64_t t = 0;
+  for (; t + 16 <= len; t += 16) {
+    const __m512 e = exp_nonpositive(_mm512_sub_ps(_mm512_loadu_ps(p + t), mv));
+    _mm512_storeu_ps(p + t, e);
+    sum = _mm512_add_ps(sum, e);
+  }
+  double total = _mm512_reduce_add_ps(sum);
+  for (; t < len; ++t) total += (p[t] = std::exp(p[t] - m));
+  return float(1.0 / total);
+}
+
+// acc_b += sum over slots [t0, t1) of (p_b[t] * inv_b) V_t, NV registers per query.
+template <class R, int NV, int NB>
+__attribute__((target("avx512f"))) inline void weigh_range(const typename R::T* V, int64_t W, float* const* p,
+                                                           const float* inv, __m512 (*acc)[NV], int64_t t0,
+                                                           int64_t t1) {
+  for (int64_t t = t0; t < t1; ++t) {
+    const typename R::T* v = V + (t - t0) * W;
+    __m512 vv[NV];
+    for (int c = 0; c < NV; ++c) vv[c] = R::load(v + 16 * c);
+    for (int b = 0; b < NB; ++b) {
+      const __m512 wv = _mm512_set1_ps(p[b][t] * inv[b]);
+      for (int c = 0; c < NV; ++c) acc[b][c] = _mm512_fmadd_ps(wv, vv[c], acc[b][c]);
+    }
+  }
+}
+
+// NB queries of one head: the shared prefix rows are read once for all of them, each tail
+// by its own query. [O(NB len width)]
+template <class R, int NV, int NB>
+__attribute__((target("avx512f"))) void attend_group(const AttendJob<R>& j, int64_t h, int64_t b0) {
+  const int64_t W = j.width;
+  const typename R::T* K = j.K + h * j.slots * W;
+  const typename R::T* V = j.V + h * j.slots * W;
+  const float* q[NB];
+  float* p[NB];
+  float inv[NB];
+  int64_t len[NB], P = j.prefix;
+  for (int b = 0; b < NB; ++b) {
+    q[b] = j.q + ((b0 + b) * j.heads + h) * W;
+    p[b] = j.scratch + ((b0 + b) * j.heads + h) * j.len_stride;
+    len[b] = j.lens[b0 + b];
+    P = std::min(P, len[b]);
+  }
+  score_range<R, NB>(j, K, q, p, 0, P);
+  for (int b = 0; b < NB; ++b) {
+    const int64_t s = j.slot(b0 + b, P);
+    score_range<R, 1>(j, K + s * W, &q[b], &p[b], P, len[b]);
+    inv[b] = softmax_in_place(p[b], len[b]);
+  }
+  if constexpr (NV > 0) {  // each query's head output stays in NV registers over the whole sum
+    __m512 acc[NB][NV];
+    for (int b = 0; b < NB; ++b)
+      for (int c = 0; c < NV; ++c) acc[b][c] = _mm512_setzero_ps();
+    weigh_range<R, NV, NB>(V, W, p, inv, acc, 0, P);
+    for (int b = 0; b < NB; ++b) {
+      weigh_range<R, NV, 1>(V + j.slot(b0 + b, P) * W, W, &p[b], &inv[b], &acc[b], P, len[b]);
+      float* o = j.out + ((b0 + b) * j.heads + h) * W;
+      for (int c = 0; c < NV; ++c) _mm512_storeu_ps(o + 16 * c, acc[b][c]);
+    }
+  } else {
+    const int64_t vec = W / R::kLanes * R::kLanes;
+    for (int b = 0; b < NB; ++b) {
+      float* o = j.out + ((b0 + b) * j.heads + h) * W;
+      for (int64_t d = 0; d < W; ++d) o[d] = 0.f;
+      for (int64_t t = 0; t < len[b]; ++t) {
+        const float w = p[b][t] * inv[b];
+        const __m512 wv = _mm512_set1_ps(w);
+        const typename R::T* v = V + j.slot(b0 + b, t) * W;
+        int64_t d = 0;
+        for (; d < vec; d += R::kLanes)
+          _mm512_storeu_ps(o + d, _mm512_fmadd_ps(wv, R::load(v + d), _mm512_loadu_ps(o + d)));
+        for (; d < W; ++d) o[d] += w * R::scalar(v[d]);
+      }
+    }
+  }
+}
+
+// One head per call of the body, its queries in groups of up to 4. [O(n len width)]
 template <class R, int NV>
 __attribute__((target("avx512f"))) void attend_heads(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<AttendJob<R>*>(ctx);
-  const int64_t W = j.width, vec = W / R::kLanes * R::kLanes;
-  for (int64_t h = begin; h < end; ++h) {
-    const typename R::T* K = j.K + h * j.capacity * W;
-    const typename R::T* V = j.V + h * j.capacity * W;
-    const float* q = j.q + h * W;
-    float* p = j.scratch + h * j.len;
-    float* o = j.out + h * W;
-    float m = -INFINITY;
-    int64_t t = 0;
-    for (; t + 4 <= j.len; t += 4) {
-      __m512 a0 = _mm512_setzero_ps(), a1 = a0, a2 = a0, a3 = a0;
-      const typename R::T* k0 = K + t * W;
-      for (int64_t i = 0; i < vec; i += R::kLanes) {
-        __m512 qv = _mm512_loadu_ps(q + i);
-        a0 = _mm512_fmadd_ps(R::load(k0 + i), qv, a0);
-        a1 = _mm512_fmadd_ps(R::load(k0 + W + i), qv, a1);
-        a2 = _mm512_fmadd_ps(R::load(k0 + 2 * W + i), qv, a2);
-        a3 = _mm512_fmadd_ps(R::load(k0 + 3 * W + i), qv, a3);
-      }
-      float s[4] = {_mm512_reduce_add_ps(a0), _mm512_reduce_add_ps(a1), _mm512_reduce_add_ps(a2),
-                    _mm512_reduce_add_ps(a3)};
-      for (int k = 0; k < 4; ++k) {
-        for (int64_t i = vec; i < W; ++i) s[k] += R::scalar(k0[k * W + i]) * q[i];
-        p[t + k] = s[k] * j.scale;
-        m = std::max(m, p[t + k]);
+  for (int64_t h = begin; h < end; ++h)
+    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
+      switch (std::min<int64_t>(4, j.n - b0)) {
+        case 1: attend_group<R, NV, 1>(j, h, b0); break;
+        case 2: attend_group<R, NV, 2>(j, h, b0); break;
+        case 3: attend_group<R, NV, 3>(j, h, b0); break;
+        default: attend_group<R, NV, 4>(j, h, b0); break;
       }
     }
-    for (; t < j.len; ++t) {
-      const typename R::T* k0 = K + t * W;
-      __m512 a = _mm512_setzero_ps();
-      for (int64_t i = 0; i < vec; i += R::kLanes) a = _mm512_fmadd_ps(R::load(k0 + i), _mm512_loadu_ps(q + i), a);
-      float s = _mm512_reduce_add_ps(a);
-      for (int64_t i = vec; i < W; ++i) s += R::scalar(k0[i]) * q[i];
-      p[t] = s * j.scale;
-      m = std::max(m, p[t]);
-    }
-    const __m512 mv = _mm512_set1_ps(m);
-    __m512 sum = _mm512_setzero_ps();
-    for (t = 0; t + 16 <= j.len; t += 16) {
-      const __m512 e = exp_nonpositive(_mm512_sub_ps(_mm512_loadu_ps(p + t), mv));
-      _mm512_storeu_ps(p + t, e);
-      sum = _mm512_add_ps(sum, e);
-    }
-    double total = _mm512_reduce_add_ps(sum);
-    for (; t < j.len; ++t) total += (p[t] = std::exp(p[t] - m));
-    const float inv = float(1.0 / total);
-    if (NV > 0) {  // the head's output stays in NV registers over the whole sum
-      __m512 acc[NV > 0 ? NV : 1];
-      for (int c = 0; c < NV; ++c) acc[c] = _mm512_setzero_ps();
-      for (t = 0; t < j.len; ++t) {
-        const __m512 wv = _mm512_set1_ps(p[t] * inv);
-        const typename R::T* v = V + t * W;
-        for (int c = 0; c < NV; ++c) acc[c] = _mm512_fmadd_ps(wv, R::load(v + 16 * c), acc[c]);
-      }
-      for (int c = 0; c < NV; ++c) _mm512_storeu_ps(o + 16 * c, acc[c]);
-      continue;
-    }
-    for (int64_t d = 0; d < W; ++d) o[d] = 0.f;
-    for (t = 0; t < j.len; ++t) {
-      const float w = p[t] * inv;
-      const __m512 wv = _mm512_set1_ps(w);
-      const typename R::T* v = V + t * W;
-      int64_t d = 0;
-      for (; d < vec; d += R::kLanes)
-        _mm512_storeu_ps(o + d, _mm512_fmadd_ps(wv, R::load(v + d), _mm512_loadu_ps(o + d)));
-      for (; d < W; ++d) o[d] += w * R::scalar(v[d]);
-    }
-  }
 }
 
 // Rows of several matrices with the same input, numbered one after another: a body call on
@@ -235,7 +356,7 @@ struct PartsJob {
   const GemvPart* parts;
   int count;
   const void* x;
-  int64_t in;
+  int64_t in, n;
   bool bf16;
 };
 
@@ -248,11 +369,11 @@ void parts_rows(void* ctx, int64_t begin, int64_t end) {
     if (b >= e) continue;
     if (j.bf16) {
       Bf16Job g{static_cast<const uint16_t*>(p.W), static_cast<const uint16_t*>(j.x),
-                static_cast<const uint16_t*>(p.b), static_cast<uint16_t*>(p.y), j.in};
+                static_cast<const uint16_t*>(p.b), static_cast<uint16_t*>(p.y), j.in, j.n, p.out};
       bf16_rows(&g, b - offset, e - offset);
     } else {
       F32Job g{static_cast<const float*>(p.W), static_cast<const float*>(j.x), static_cast<const float*>(p.b),
-               static_cast<float*>(p.y), j.in};
+               static_cast<float*>(p.y), j.in, j.n, p.out};
       fp32_rows(&g, b - offset, e - offset);
     }
   }
@@ -271,45 +392,62 @@ RowBody attend_kernel(int64_t width) {
 
 }  // namespace
 
+void attend_cached(const AttendCache& c, const int64_t* rows, const int64_t* lens, int64_t n, const float* q,
+                   float* out, float* scratch, int64_t heads, int64_t len_stride, int64_t width, float scale,
+                   RowSplitter split) {
+  if (c.bf16) {
+    AttendJob<Bf16Rows> j{static_cast<const uint16_t*>(c.K), static_cast<const uint16_t*>(c.V), c.slots, c.prefix,
+                          c.tail_stride, rows, lens, n, q, out, scratch, heads, len_stride, width, scale};
+    split(heads, &j, attend_kernel<Bf16Rows>(width));
+  } else {
+    AttendJob<F32Rows> j{static_cast<const float*>(c.K), static_cast<const float*>(c.V), c.slots, c.prefix,
+                         c.tail_stride, rows, lens, n, q, out, scratch, heads, len_stride, width, scale};
+    split(heads, &j, attend_kernel<F32Rows>(width));
+  }
+}
+
 void attend_one_fp32(const float* K, const float* V, const float* q, float* out, float* scratch, int64_t heads,
                      int64_t capacity, int64_t len, int64_t width, float scale, RowSplitter split) {
-  AttendJob<F32Rows> j{K, V, q, out, scratch, capacity, len, width, scale};
-  split(heads, &j, attend_kernel<F32Rows>(width));
+  const int64_t row = 0;
+  attend_cached({K, V, false, capacity, 0, 0}, &row, &len, 1, q, out, scratch, heads, len, width, scale, split);
 }
 
 void attend_one_bf16(const uint16_t* K, const uint16_t* V, const float* q, float* out, float* scratch,
                      int64_t heads, int64_t capacity, int64_t len, int64_t width, float scale, RowSplitter split) {
-  AttendJob<Bf16Rows> j{K, V, q, out, scratch, capacity, len, width, scale};
-  split(heads, &j, attend_kernel<Bf16Rows>(width));
+  const int64_t row = 0;
+  attend_cached({K, V, true, capacity, 0, 0}, &row, &len, 1, q, out, scratch, heads, len, width, scale, split);
 }
 
-void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16) {
+void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, int64_t n) {
   for (int p = 0; p < count; ++p) {
     const GemvPart& g = parts[p];
-    for (int64_t r = 0; r < g.out; ++r) {
-      float s = 0.f;
-      if (bf16) {
-        const auto* W = static_cast<const uint16_t*>(g.W) + r * in;
-        const auto* xb = static_cast<const uint16_t*>(x);
-        for (int64_t i = 0; i < in; ++i) s += bf16_to_float(W[i]) * bf16_to_float(xb[i]);
-        if (g.b) s += bf16_to_float(static_cast<const uint16_t*>(g.b)[r]);
-        static_cast<uint16_t*>(g.y)[r] = float_to_bf16(s);
-      } else {
-        const auto* W = static_cast<const float*>(g.W) + r * in;
-        const auto* xf = static_cast<const float*>(x);
-        for (int64_t i = 0; i < in; ++i) s += W[i] * xf[i];
-        if (g.b) s += static_cast<const float*>(g.b)[r];
-        static_cast<float*>(g.y)[r] = s;
+    for (int64_t b = 0; b < n; ++b)
+      for (int64_t r = 0; r < g.out; ++r) {
+        float s = 0.f;
+        if (bf16) {
+          const auto* W = static_cast<const uint16_t*>(g.W) + r * in;
+          const auto* xb = static_cast<const uint16_t*>(x) + b * in;
+          for (int64_t i = 0; i < in; ++i) s += bf16_to_float(W[i]) * bf16_to_float(xb[i]);
+          if (g.b) s += bf16_to_float(static_cast<const uint16_t*>(g.b)[r]);
+          static_cast<uint16_t*>(g.y)[b * g.out + r] = float_to_bf16(s);
+        } else {
+          const auto* W = static_cast<const float*>(g.W) + r * in;
+          const auto* xf = static_cast<const float*>(x) + b * in;
+          for (int64_t i = 0; i < in; ++i) s += W[i] * xf[i];
+          if (g.b) s += static_cast<const float*>(g.b)[r];
+          static_cast<float*>(g.y)[b * g.out + r] = s;
+        }
       }
-    }
   }
 }
 
-void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split) {
-  if (!(bf16 ? gemv_available_bf16() : gemv_available_fp32())) return gemv_parts_reference(parts, count, x, in, bf16);
+void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split,
+                int64_t n) {
+  if (!(bf16 ? gemv_available_bf16() : gemv_available_fp32()))
+    return gemv_parts_reference(parts, count, x, in, bf16, n);
   int64_t rows = 0;
   for (int i = 0; i < count; ++i) rows += parts[i].out;
-  PartsJob j{parts, count, x, in, bf16};
+  PartsJob j{parts, count, x, in, n, bf16};
   split(rows, &j, parts_rows);
 }
 

@@ -1,6 +1,7 @@
 // Generation loop of spec section 7 over the KV-cached decoder.
 #include "treemesh/model/generate.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <string>
@@ -41,149 +42,176 @@ struct Sampled {
   IVec3 q{0, 0, 0};
 };
 
-// One generation run: the prefilled cache, the tree decoder, the vertices and faces so far,
-// the sampler chains (built once) and the EOS bias they read.
-class Generation {
+// What every sample of a run shares: the model, the options, the sampler chains (built
+// once) and the KV cache whose prefix they all read.
+struct Shared {
+  Shared(TreeMeshGPTImpl& m, const GenerateOptions& o)
+      : model(m),
+        opt(o),
+        sp(o.sampling),
+        Q(int(m.config().num_classes())),
+        STOP(Q),
+        EOS(Q + 1),
+        max_steps(o.max_steps > 0 ? std::min(o.max_steps, m.config().max_seq_len) : m.config().max_seq_len),
+        dev(m.dtype_probe().device()),
+        z_chain(treemesh::z_chain(o.sampling, Q + 1, kForbidden)),
+        coordinate_chain(treemesh::coordinate_chain(o.sampling)) {}
+  TreeMeshGPTImpl& model;
+  const GenerateOptions& opt;
+  const SamplingParams& sp;
+  const int Q, STOP, EOS;
+  const int64_t max_steps;
+  torch::Device dev;
+  const SamplerChain z_chain, coordinate_chain;
+  torch::TensorOptions i64 = torch::TensorOptions().dtype(torch::kLong);
+  KVCache cache;
+  int64_t prefix_len = 0;
+};
+
+// One sample: its tree decoder, vertices and faces so far, random stream and EOS bias. A
+// step is begin_step (the stop rules before it, its input), the decoder (by the caller, for
+// every running sample at once), then finish_step on the hidden state.
+class Sequence {
  public:
-  Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt);
-  // Steps until a stop rule ends the run. [O(steps * (weights + steps * width))]
-  GenerateResult run();
+  Sequence(Shared& sh, int64_t index) : sh_(sh), index_(index), rng_(sh.opt.seed + uint64_t(index)) {
+    res_.mesh.bits = sh.model.config().quant_bits;
+  }
+  bool running() const { return running_; }
+  int64_t index() const { return index_; }
+  // The KV-cache slot of the current step. [O(1)]
+  int64_t slot() const { return sh_.prefix_len + step_ + extra_slots_; }
+  const torch::Tensor& input() const { return emb_; }  // [1, 1, D]
+  // Starts step `step`: false (and the sample ends) when a rule stops it first. [O(1) + embedding]
+  bool begin_step(int64_t step);
+  enum class Next { Continue, End, Rerun };
+  // The step from its hidden state h [1, 1, D]: draw, the duplicate rule, the decoder push.
+  // Rerun: the reference's re-sampling wants this input decoded again at slot() + 1, handed
+  // to finish_rerun. [O(head weights) per draw]
+  Next finish_step(const torch::Tensor& h);
+  Next finish_rerun(const torch::Tensor& h);
+  // Ends the sample: its faces and counts. [O(faces)]
+  GenerateResult finish(double seconds);
+  size_t faces() const { return dec_.faces().size(); }
+  size_t stack_size() const { return dec_.stack_size(); }
+  int32_t components() const { return components_started_; }
 
  private:
-  // Why the run ends before the next step (interrupt, finished decoder), or "". [O(1)]
-  std::string stop_before_step() const;
-  // One step at position `step`; false when it ends the run (stop_reason set). [O(weights + step D)]
-  bool take_step(int64_t step);
-  // The decoder's hidden state [1, 1, D] for the tree decoder's next input. [O(weights + step D)]
-  torch::Tensor decode(int64_t step);
-  // The phase's temperature and forbidden z classes, with the EOS bias so far. [O(1)]
   DrawContext draw_context(TreeDecoder::Phase phase) const;
-  // z, then y and x when z is a vertex class; the EOS bias grows while EOS is drawable.
-  // [O(head weights)]
-  Sampled sample_xyz(const torch::Tensor& h, const DrawContext& ctx);
-  // An existing vertex at the position, or the id the next new vertex gets. [O(1)]
+  Sampled sample_xyz(const torch::Tensor& h, const DrawContext& ctx, bool trace_logits);
   int32_t vertex_target(const IVec3& q) const;
   bool repeats_a_face(int32_t target) const { return face_keys_.count(cyclic_key(dec_.candidate_face(target))) > 0; }
-  // The target for a pop whose face exists already: STOP while the stack has work, else the
-  // same hidden state re-sampled at rising temperature (`s` becomes the accepted draw), STOP
-  // when no try gives a new face. The step's cache slot is unchanged (same input).
-  // [O(max_resamples * head weights)]
-  int32_t resolve_duplicate(const torch::Tensor& h, Sampled& s);
-  // The elapsed time and counts to the progress callback. [O(1)]
-  void report(int64_t steps) const;
-  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+  // Re-draws from h at rising temperature until a new face, STOP or EOS (`s` becomes the
+  // accepted draw); STOP when no try gives a new face. [O(max_resamples * head weights)]
+  int32_t resample(const torch::Tensor& h, Sampled& s);
+  // Accepts the step's target (EOS ends the sample). [O(1)]
+  Next accept(const Sampled& s, int32_t target);
+  Next end(std::string reason) {
+    res_.stop_reason = std::move(reason);
+    running_ = false;
+    return Next::End;
+  }
 
-  TreeMeshGPTImpl& model_;
-  const GenerateOptions& opt_;
-  const SamplingParams& sp_;
-  const int Q_, STOP_, EOS_;
-  const int64_t max_steps_;
-  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
-  torch::Device dev_;
-  torch::TensorOptions i64_ = torch::TensorOptions().dtype(torch::kLong);
-  KVCache cache_;
-  int64_t prefix_len_ = 0;
-  SamplerChain z_chain_, coordinate_chain_;
+  Shared& sh_;
+  const int64_t index_;
   Rng rng_;
   TreeDecoder dec_;
   GenerateResult res_;
   std::unordered_map<int64_t, int32_t> vertex_of_position_;
   std::unordered_set<uint64_t> face_keys_;
   double eos_bias_ = 0;
-  bool first_component_ = true;
+  bool first_component_ = true, running_ = true;
   int32_t components_started_ = 0;
-  double last_report_ = 0;
+  int64_t step_ = 0, extra_slots_ = 0;  // extra: slots the reference's re-runs added
+  TreeDecoder::Phase phase_ = TreeDecoder::Phase::ExpectA;
+  torch::Tensor emb_;
+  TraceStep trace_;
 };
 
-Generation::Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt)
-    : model_(model),
-      opt_(opt),
-      sp_(opt.sampling),
-      Q_(int(model.config().num_classes())),
-      STOP_(Q_),
-      EOS_(Q_ + 1),
-      max_steps_(opt.max_steps > 0 ? std::min(opt.max_steps, model.config().max_seq_len) : model.config().max_seq_len),
-      dev_(model.dtype_probe().device()),
-      z_chain_(z_chain(opt.sampling, EOS_, kForbidden)),
-      coordinate_chain_(coordinate_chain(opt.sampling)),
-      rng_(opt.seed) {
-  if (points.dim() != 2 || points.size(1) != 3) fail("generate: points must be [N, 3], got {} dims", points.dim());
-  sp_.validate();
-  const ModelConfig& cfg = model.config();
-  // the prefix once
-  auto prefix = model.prefix_from_latents(model.encode_points(points.unsqueeze(0).to(dev_)));
-  prefix_len_ = prefix.size(1);
-  cache_.allocate(cfg.depth, cfg.heads, cfg.head_dim, prefix_len_ + max_steps_,
-                  torch::TensorOptions().dtype(model.dtype_probe().scalar_type()).device(dev_));
-  model.decoder->prefill(cache_, prefix);
-  res_.mesh.bits = cfg.quant_bits;
-}
-
-std::string Generation::stop_before_step() const {
-  if (opt_.interrupt && opt_.interrupt->load()) return "interrupted";
-  if (dec_.done()) return "decoder done: " + dec_.error();
-  return "";
-}
-
-torch::Tensor Generation::decode(int64_t step) {
+bool Sequence::begin_step(int64_t step) {
+  step_ = step;
+  res_.steps = step;
+  if (step >= sh_.max_steps) return end("max-steps"), false;
+  if (sh_.opt.interrupt && sh_.opt.interrupt->load()) return end("interrupted"), false;
+  if (dec_.done()) return end("decoder done: " + dec_.error()), false;
+  phase_ = dec_.phase();
+  if (phase_ == TreeDecoder::Phase::ExpectA) {
+    if (components_started_ > 0) eos_bias_ += sh_.sp.eos_bias_per_component, first_component_ = false;
+    ++components_started_;
+  }
   const EdgeIn in = dec_.next_input();
   const InputKind kind = in[0] < 0 ? InputKind::Sos : in[1] < 0 ? InputKind::Sos2 : InputKind::Edge;
   auto position = [&](int32_t id) {
     const IVec3 q = id >= 0 ? res_.mesh.V[id] : IVec3{0, 0, 0};
-    return torch::tensor({int64_t(q[0]), int64_t(q[1]), int64_t(q[2])}, i64_).view({1, 1, 3});
+    return torch::tensor({int64_t(q[0]), int64_t(q[1]), int64_t(q[2])}, sh_.i64).view({1, 1, 3});
   };
-  auto kt = torch::full({1, 1}, int64_t(kind), i64_);
-  auto ut = position(in[0]), vt = position(in[1]);
-  auto emb = model_.embed_inputs(kt, ut, vt, torch::full({1}, step, i64_));
-  return model_.decoder->step(cache_, emb, prefix_len_ + step);
+  auto kt = torch::full({1, 1}, int64_t(kind), sh_.i64);
+  emb_ = sh_.model.embed_inputs(kt, position(in[0]), position(in[1]), torch::full({1}, step, sh_.i64));
+  if (sh_.opt.trace) {
+    trace_ = TraceStep{};
+    trace_.sample = index_, trace_.step = step, trace_.slot = slot();
+    trace_.kind = int(kind), trace_.u = in[0], trace_.v = in[1];
+  }
+  return true;
 }
 
-DrawContext Generation::draw_context(TreeDecoder::Phase phase) const {
+DrawContext Sequence::draw_context(TreeDecoder::Phase phase) const {
   DrawContext c;
   c.eos_bias = eos_bias_;
   if (phase == TreeDecoder::Phase::Pop) {
-    c.temperature = sp_.temperature.at_pop(dec_.stack_size());
-    if (sp_.ignore_eos) c.forbid = {EOS_};
+    c.temperature = sh_.sp.temperature.at_pop(dec_.stack_size());
+    if (sh_.sp.ignore_eos) c.forbid = {sh_.EOS};
     return c;
   }
-  c.temperature = sp_.temperature.start;
+  c.temperature = sh_.sp.temperature.start;
   // a component's first edge always gets a vertex; the first component cannot end before it
   // has one
-  if (phase == TreeDecoder::Phase::ExpectC || !first_component_) c.forbid = {STOP_};
-  else c.forbid = {STOP_, EOS_};
-  if (sp_.ignore_eos && c.forbid.back() != EOS_) c.forbid.push_back(EOS_);
+  if (phase == TreeDecoder::Phase::ExpectC || !first_component_) c.forbid = {sh_.STOP};
+  else c.forbid = {sh_.STOP, sh_.EOS};
+  if (sh_.sp.ignore_eos && c.forbid.back() != sh_.EOS) c.forbid.push_back(sh_.EOS);
   return c;
 }
 
-Sampled Generation::sample_xyz(const torch::Tensor& h, const DrawContext& ctx) {
+Sampled Sequence::sample_xyz(const torch::Tensor& h, const DrawContext& ctx, bool trace_logits) {
   Sampled s;
+  std::vector<float> raw = to_vector(sh_.model.logits_z(h));
+  if (trace_logits) {
+    std::vector<int32_t> order(raw.size());
+    for (size_t i = 0; i < raw.size(); ++i) order[i] = int32_t(i);
+    const size_t k = std::min(order.size(), size_t(std::max(1, sh_.sp.top_k > 0 ? sh_.sp.top_k : 10)));
+    std::partial_sort(order.begin(), order.begin() + k, order.end(),
+                      [&](int32_t a, int32_t b) { return raw[a] > raw[b] || (raw[a] == raw[b] && a < b); });
+    for (size_t i = 0; i < k; ++i) trace_.z_top.emplace_back(order[i], raw[order[i]]);
+    trace_.stop_logit = raw[sh_.STOP], trace_.eos_logit = raw[sh_.EOS];
+    trace_.temperature = ctx.temperature, trace_.eos_bias = ctx.eos_bias;
+  }
   // the EOS bias grows while EOS survives the transforms (the same transformed logits are drawn from)
-  auto z = z_chain_.apply(to_vector(model_.logits_z(h)), ctx);
-  if (std::isfinite(z[EOS_])) eos_bias_ += sp_.eos_bias_per_step;
-  s.z_class = z_chain_.chooser(z, rng_);
-  if (s.z_class >= Q_) return s;
-  auto zt = torch::full({1, 1}, int64_t(s.z_class), i64_.device(dev_));
-  const int y = coordinate_chain_.sample(to_vector(model_.logits_y(h, zt)), rng_, ctx);
-  auto yt = torch::full({1, 1}, int64_t(y), i64_.device(dev_));
-  const int x = coordinate_chain_.sample(to_vector(model_.logits_x(h, zt, yt)), rng_, ctx);
+  auto z = sh_.z_chain.apply(std::move(raw), ctx);
+  if (std::isfinite(z[sh_.EOS])) eos_bias_ += sh_.sp.eos_bias_per_step;
+  s.z_class = sh_.z_chain.chooser(z, rng_);
+  if (s.z_class >= sh_.Q) return s;
+  auto zt = torch::full({1, 1}, int64_t(s.z_class), sh_.i64.device(sh_.dev));
+  const int y = sh_.coordinate_chain.sample(to_vector(sh_.model.logits_y(h, zt)), rng_, ctx);
+  auto yt = torch::full({1, 1}, int64_t(y), sh_.i64.device(sh_.dev));
+  const int x = sh_.coordinate_chain.sample(to_vector(sh_.model.logits_x(h, zt, yt)), rng_, ctx);
   s.q = {x, y, s.z_class};
   return s;
 }
 
-int32_t Generation::vertex_target(const IVec3& q) const {
-  auto it = vertex_of_position_.find(position_key(q, Q_));
+int32_t Sequence::vertex_target(const IVec3& q) const {
+  auto it = vertex_of_position_.find(position_key(q, sh_.Q));
   return it != vertex_of_position_.end() ? it->second : int32_t(res_.mesh.V.size());
 }
 
-int32_t Generation::resolve_duplicate(const torch::Tensor& h, Sampled& s) {
-  if (dec_.stack_size() > 0) return kStop;
+int32_t Sequence::resample(const torch::Tensor& h, Sampled& s) {
   DrawContext ctx;
-  ctx.temperature = sp_.resample_temperature;
-  for (int tries = 0; tries < sp_.max_resamples; ++tries, ctx.temperature += sp_.resample_temperature_step) {
+  ctx.temperature = sh_.sp.resample_temperature;
+  for (int tries = 0; tries < sh_.sp.max_resamples; ++tries, ctx.temperature += sh_.sp.resample_temperature_step) {
     ctx.eos_bias = eos_bias_;
-    Sampled r = sample_xyz(h, ctx);
-    if (r.z_class >= Q_) {
-      if (r.z_class == EOS_) s = r;
+    ++trace_.resamples;
+    Sampled r = sample_xyz(h, ctx, false);
+    if (r.z_class >= sh_.Q) {
+      if (r.z_class == sh_.EOS) s = r;
+      else s = Sampled{sh_.STOP};
       return kStop;
     }
     const int32_t t = vertex_target(r.q);
@@ -192,78 +220,163 @@ int32_t Generation::resolve_duplicate(const torch::Tensor& h, Sampled& s) {
       return t;
     }
   }
+  s = Sampled{sh_.STOP};
   return kStop;
 }
 
-bool Generation::take_step(int64_t step) {
-  const auto phase = dec_.phase();
-  if (phase == TreeDecoder::Phase::ExpectA) {
-    if (components_started_ > 0) eos_bias_ += sp_.eos_bias_per_component, first_component_ = false;
-    ++components_started_;
-  }
-  auto h = decode(step);
-  Sampled s = sample_xyz(h, draw_context(phase));
+Sequence::Next Sequence::finish_step(const torch::Tensor& h) {
+  Sampled s = sample_xyz(h, draw_context(phase_), bool(sh_.opt.trace));
   int32_t target = kStop;
-  if (s.z_class < Q_) {
+  if (s.z_class < sh_.Q) {
     target = vertex_target(s.q);
-    if (phase == TreeDecoder::Phase::Pop && repeats_a_face(target)) target = resolve_duplicate(h, s);
+    if (phase_ == TreeDecoder::Phase::Pop && repeats_a_face(target)) {
+      // a duplicate face: STOP while the stack has work, else a re-draw
+      if (dec_.stack_size() > 0) {
+        s = Sampled{sh_.STOP};
+        target = kStop;
+      } else if (sh_.opt.reference_resampling) {
+        return Next::Rerun;
+      } else {
+        target = resample(h, s);  // the step's cache slot is unchanged (same input)
+      }
+    }
   }
-  if (s.z_class == EOS_) {
+  return accept(s, target);
+}
+
+Sequence::Next Sequence::finish_rerun(const torch::Tensor& h) {
+  ++extra_slots_;  // the cache keeps both entries of this input
+  trace_.rerun = true;
+  Sampled s{sh_.STOP};
+  const int32_t target = resample(h, s);
+  return accept(s, target);
+}
+
+Sequence::Next Sequence::accept(const Sampled& s, int32_t target) {
+  if (sh_.opt.trace) {
+    trace_.z = s.z_class;
+    if (s.z_class < sh_.Q) trace_.y = s.q[1], trace_.x = s.q[0];
+    trace_.target = s.z_class == sh_.EOS ? kEos : target;
+    sh_.opt.trace(trace_);
+  }
+  res_.steps = step_ + 1;  // the step ran
+  if (s.z_class == sh_.EOS) {
     res_.targets.push_back(kEos);
     res_.eos = true;
-    res_.stop_reason = "eos";
-    return false;
+    return end("eos");
   }
   if (target == int32_t(res_.mesh.V.size())) {
-    vertex_of_position_.emplace(position_key(s.q, Q_), target);
+    vertex_of_position_.emplace(position_key(s.q, sh_.Q), target);
     res_.mesh.V.push_back(s.q);
   }
   const size_t faces_before = dec_.faces().size();
-  if (!dec_.push(target)) {
-    res_.stop_reason = "decoder refused target: " + dec_.error();
-    return false;
-  }
+  if (!dec_.push(target)) return end("decoder refused target: " + dec_.error());
   res_.targets.push_back(target);
   for (size_t f = faces_before; f < dec_.faces().size(); ++f) face_keys_.insert(cyclic_key(dec_.faces()[f]));
-  if (opt_.max_faces > 0 && int64_t(dec_.faces().size()) >= opt_.max_faces) {
-    res_.stop_reason = "max-faces";
-    return false;
-  }
-  return true;
+  if (sh_.opt.max_faces > 0 && int64_t(dec_.faces().size()) >= sh_.opt.max_faces) return end("max-faces");
+  return Next::Continue;
+}
+
+GenerateResult Sequence::finish(double seconds) {
+  if (running_) end("max-steps");
+  res_.interrupted = res_.stop_reason == "interrupted";
+  res_.mesh.F = dec_.faces();
+  res_.seconds = seconds;
+  return std::move(res_);
+}
+
+// The batched run: every running sample's step through the decoder at once.
+class Generation {
+ public:
+  Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt);
+  std::vector<GenerateResult> run();
+
+ private:
+  void report(int64_t steps) const;
+  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+
+  Shared sh_;
+  std::vector<Sequence> seqs_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  int64_t tokens_ = 0;
+};
+
+Generation::Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt)
+    : sh_(model, opt) {
+  if (points.dim() != 2 || points.size(1) != 3) fail("generate: points must be [N, 3], got {} dims", points.dim());
+  if (opt.samples < 1 || opt.samples > kDecodeBatchRows)
+    fail("generate: samples must be in 1..{}, got {}", kDecodeBatchRows, opt.samples);
+  sh_.sp.validate();
+  const ModelConfig& cfg = model.config();
+  // the prefix once, for every sample
+  auto prefix = model.prefix_from_latents(model.encode_points(points.unsqueeze(0).to(sh_.dev)));
+  sh_.prefix_len = prefix.size(1);
+  // the reference's re-runs take a slot each, at most one per step (slots never touched cost
+  // no memory)
+  const int64_t steps_slots = sh_.max_steps * (opt.reference_resampling ? 2 : 1);
+  sh_.cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, sh_.prefix_len + steps_slots,
+                     torch::TensorOptions().dtype(model.dtype_probe().scalar_type()).device(sh_.dev), opt.samples,
+                     sh_.prefix_len);
+  model.decoder->prefill(sh_.cache, prefix);
+  for (int64_t k = 0; k < opt.samples; ++k) seqs_.emplace_back(sh_, k);
 }
 
 void Generation::report(int64_t steps) const {
+  const Sequence* shown = nullptr;
+  int64_t running = 0;
+  for (const Sequence& s : seqs_)
+    if (s.running()) running += 1, shown = shown ? shown : &s;
+  if (!shown) shown = &seqs_.front();
   const double t = elapsed();
-  opt_.progress({steps, int64_t(dec_.faces().size()), int64_t(dec_.stack_size()), components_started_, t,
-                 double(steps) / std::max(1e-9, t)});
+  GenerateProgress p{steps, int64_t(shown->faces()), int64_t(shown->stack_size()), shown->components(), t,
+                     double(tokens_) / std::max(1e-9, t), running};
+  sh_.opt.progress(p);
 }
 
-GenerateResult Generation::run() {
+std::vector<GenerateResult> Generation::run() {
+  double last_report = 0;
   int64_t step = 0;
-  for (; step < max_steps_; ++step) {
-    res_.stop_reason = stop_before_step();
-    if (!res_.stop_reason.empty()) break;
-    if (!take_step(step)) {
-      ++step;  // the step ran
-      break;
+  for (;; ++step) {
+    std::vector<Sequence*> batch;
+    for (Sequence& s : seqs_)
+      if (s.running() && s.begin_step(step)) batch.push_back(&s);
+    if (batch.empty()) break;
+    DecodeRows rows;
+    std::vector<torch::Tensor> inputs;
+    for (Sequence* s : batch) {
+      rows.sequence.push_back(s->index());
+      rows.slot.push_back(s->slot());
+      inputs.push_back(s->input());
     }
-    if (opt_.progress && elapsed() - last_report_ > 0.5) {
-      last_report_ = elapsed();
+    auto h = sh_.model.decoder->step_rows(sh_.cache, inputs.size() == 1 ? inputs[0] : torch::cat(inputs, 0), rows);
+    for (size_t b = 0; b < batch.size(); ++b) {
+      Sequence& s = *batch[b];
+      if (s.finish_step(h.narrow(0, int64_t(b), 1)) == Sequence::Next::Rerun) {
+        const DecodeRows again{{s.index()}, {s.slot() + 1}};
+        s.finish_rerun(sh_.model.decoder->step_rows(sh_.cache, s.input(), again));
+      }
+    }
+    tokens_ += int64_t(batch.size());
+    if (sh_.opt.progress && elapsed() - last_report > 0.5) {
+      last_report = elapsed();
       report(step + 1);
     }
   }
-  res_.interrupted = res_.stop_reason == "interrupted";
-  if (res_.stop_reason.empty()) res_.stop_reason = "max-steps";
-  res_.steps = step;
-  res_.mesh.F = dec_.faces();
-  res_.seconds = elapsed();
-  if (opt_.progress) report(res_.steps);
-  return std::move(res_);
+  if (sh_.opt.progress) report(step);
+  std::vector<GenerateResult> out;
+  for (Sequence& s : seqs_) out.push_back(s.finish(elapsed()));
+  return out;
 }
 
 }  // namespace
 
 GenerateResult generate_mesh(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt) {
+  if (opt.samples != 1) fail("generate_mesh: one sample (use generate_meshes for {})", opt.samples);
+  return std::move(generate_meshes(model, points, opt).front());
+}
+
+std::vector<GenerateResult> generate_meshes(TreeMeshGPTImpl& model, const torch::Tensor& points,
+                                            const GenerateOptions& opt) {
   torch::NoGradGuard no_grad;
   return Generation(model, points, opt).run();
 }

@@ -143,10 +143,12 @@ void split_heads_evenly(int64_t rows, void* ctx, void (*body)(void*, int64_t, in
   split_rows_openmp(rows, at::get_num_threads(), 1, ctx, body);
 }
 
-// The fast path applies: CPU, AVX-512 for the dtype, contiguous, no autograd.
+// The fast path applies: CPU, AVX-512 for the dtype, contiguous, no autograd, at most
+// kDecodeBatchRows rows (more go to LibTorch's GEMM).
 bool fast_gemv_applies(const torch::nn::Linear& lin, const torch::Tensor& x) {
   const auto& W = lin->weight;
-  if (!g_fast_gemv || !x.device().is_cpu() || x.numel() != W.size(1) || !W.is_contiguous() || !x.is_contiguous() ||
+  if (!g_fast_gemv || !x.device().is_cpu() || x.dim() == 0 || x.size(-1) != W.size(1) || x.numel() == 0 ||
+      x.numel() / W.size(1) > kDecodeBatchRows || !W.is_contiguous() || !x.is_contiguous() ||
       x.scalar_type() != W.scalar_type() || torch::GradMode::is_enabled())
     return false;
   return (W.scalar_type() == torch::kBFloat16 && gemv_available_bf16()) ||
@@ -160,22 +162,31 @@ torch::Tensor split_heads(const torch::Tensor& t, int64_t heads) {
 // [B, H, T, h] -> [B, T, H*h]
 torch::Tensor merge_heads(const torch::Tensor& t) { return t.transpose(1, 2).reshape({t.size(0), t.size(2), -1}); }
 
-// One query over cache slots [0, len) of a layer with the single-query kernels: q [1, H, 1, h]
-// -> [1, 1, H*h] fp32. [O(H len h)]
-torch::Tensor attend_one_cached(const torch::Tensor& K, const torch::Tensor& V, const torch::Tensor& q, int64_t len,
-                                float scale) {
-  const int64_t heads = K.size(1), capacity = K.size(2), width = K.size(3);
+// One query per sequence over its cache slots of a layer with the single-query kernels: q
+// [B, 1, H*h], batch row b = cache sequence seq[b] over slots [0, lens[b]) -> [B, 1, H*h]
+// fp32. [O(H h sum(lens))]
+torch::Tensor attend_cached_rows(const KVCache& cache, size_t layer, const torch::Tensor& q,
+                                 const std::vector<int64_t>& seq, const std::vector<int64_t>& lens) {
+  const torch::Tensor &K = cache.k[layer], &V = cache.v[layer];
+  const int64_t heads = K.size(1), width = K.size(3), B = q.size(0);
+  const int64_t stride = *std::max_element(lens.begin(), lens.end());
   auto qf = q.to(torch::kFloat).contiguous();
-  auto out = torch::empty({1, 1, heads * width}, qf.options());
-  auto scratch = torch::empty({heads * len}, qf.options());
-  if (K.scalar_type() == torch::kBFloat16)
-    attend_one_bf16(reinterpret_cast<const uint16_t*>(K.data_ptr()), reinterpret_cast<const uint16_t*>(V.data_ptr()),
-                    qf.data_ptr<float>(), out.data_ptr<float>(), scratch.data_ptr<float>(), heads, capacity, len, width,
-                    scale, split_heads_evenly);
-  else
-    attend_one_fp32(K.data_ptr<float>(), V.data_ptr<float>(), qf.data_ptr<float>(), out.data_ptr<float>(),
-                    scratch.data_ptr<float>(), heads, capacity, len, width, scale, split_heads_evenly);
+  auto out = torch::empty({B, 1, heads * width}, qf.options());
+  auto scratch = torch::empty({B * heads * stride}, qf.options());
+  const AttendCache src{K.data_ptr(), V.data_ptr(), K.scalar_type() == torch::kBFloat16, K.size(2),
+                        cache.shared_prefix, cache.tail_stride()};
+  attend_cached(src, seq.data(), lens.data(), B, qf.data_ptr<float>(), out.data_ptr<float>(),
+                scratch.data_ptr<float>(), heads, stride, width, float(1.0 / std::sqrt(double(width))),
+                split_heads_evenly);
   return out;
+}
+
+// Sequence b's slots [0, len) of a cache tensor [1, H, rows, h] as [1, H, len, h]: a view for
+// one sequence (or the first), else its prefix and steps joined. [O(1) or O(len)]
+torch::Tensor sequence_rows(const KVCache& cache, const torch::Tensor& t, int64_t b, int64_t len) {
+  const int64_t P = std::min(cache.shared_prefix, len);
+  if (b == 0 || len <= P) return t.narrow(2, 0, len);
+  return torch::cat({t.narrow(2, 0, P), t.narrow(2, cache.row(b, P), len - P)}, 2);
 }
 
 // blocked(i, j) for the T positions at slots [start, start + T) against slots [0, start + T):
@@ -186,6 +197,21 @@ torch::Tensor blocked_mask(int64_t start, int64_t T, int64_t prefix_len, torch::
   auto opt = torch::TensorOptions().dtype(torch::kLong).device(device);
   auto rows = torch::arange(start, start + T, opt).unsqueeze(1), cols = torch::arange(start + T, opt).unsqueeze(0);
   return ((cols <= rows) | (cols < prefix_len)).logical_not();
+}
+}  // namespace
+
+namespace {
+// Softmax attention of q [B, H, T, h] over keys/values [B, H, len, h] with blocked [T, len]
+// (true: masked) or undefined. fp32 arithmetic: CPU bf16 batched matmul is a slow reference
+// kernel in LibTorch 1.13. A single query over a GPU cache stays at the cache's width (the
+// bytes it reads each step). -> [B, H, T, h]. [O(B H T len h)]
+torch::Tensor attend_over(const torch::Tensor& q, const torch::Tensor& keys, const torch::Tensor& values,
+                          const torch::Tensor& blocked, bool one_cached_query, double scale) {
+  const auto compute = one_cached_query && !q.device().is_cpu() ? keys.scalar_type() : torch::kFloat;
+  auto scores = torch::matmul(q.to(compute), keys.to(compute).transpose(-1, -2)) * scale;
+  if (blocked.defined()) scores.masked_fill_(blocked, -std::numeric_limits<float>::infinity());
+  auto attn = torch::softmax(scores.to(torch::kFloat), -1).to(compute);
+  return torch::matmul(attn, values.to(compute));
 }
 }  // namespace
 
@@ -211,30 +237,29 @@ torch::Tensor SelfAttentionImpl::forward_split(const torch::Tensor& x, int64_t P
 }
 
 torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
-  const int64_t T = x.size(1);
+  const int64_t T = x.size(1), B = x.size(0);
   const double scale = 1.0 / std::sqrt(double(head_dim));
-  auto qkv = decode_linears({&to_q, &to_k, &to_v}, x);  // one position: one parallel region
+  auto qkv = decode_linears({&to_q, &to_k, &to_v}, x);  // a few positions: one parallel region
   auto q = split_heads(qkv[0], heads);                  // [B, H, T, h]
   auto keys = split_heads(qkv[1], heads), values = split_heads(qkv[2], heads);
-  int64_t len = T;  // keys attended to
-  if (at.cache) {
-    auto& K = at.cache->k[at.layer];
-    auto& V = at.cache->v[at.layer];
-    K.narrow(2, at.start, T).copy_(keys);
-    V.narrow(2, at.start, T).copy_(values);
-    len = at.start + T;
-    if (T == 1 && g_fast_gemv && x.device().is_cpu() && gemv_available_fp32())  // straight over the cache rows
-      return decode_linear(to_out, attend_one_cached(K, V, q, len, float(scale)).to(x.scalar_type()));
-    keys = K.narrow(2, 0, len);  // [1, H, len, h] views, no copy
-    values = V.narrow(2, 0, len);
+  if (!at.cache) return decode_linear(to_out, merge_heads(attend_over(q, keys, values, blocked, false, scale)).to(x.scalar_type()));
+  KVCache& cache = *at.cache;
+  auto& K = cache.k[at.layer];
+  auto& V = cache.v[at.layer];
+  // each batch row's sequence and slot count after this call
+  std::vector<int64_t> seq(size_t(B), 0), lens(size_t(B), at.start + T);
+  for (int64_t b = 0; b < B; ++b) {
+    if (at.rows) seq[b] = at.rows->sequence[b], lens[b] = at.rows->slot[b] + 1;
+    K.narrow(2, cache.row(seq[b], lens[b] - T), T).copy_(keys[b]);
+    V.narrow(2, cache.row(seq[b], lens[b] - T), T).copy_(values[b]);
   }
-  // fp32 attention: CPU bf16 batched matmul is a slow reference kernel in LibTorch 1.13. A
-  // single query over a GPU cache stays at the cache's width (the bytes it reads each step).
-  const auto compute = at.cache && T == 1 && !x.device().is_cpu() ? keys.scalar_type() : torch::kFloat;
-  auto scores = torch::matmul(q.to(compute), keys.to(compute).transpose(-1, -2)) * scale;
-  if (blocked.defined()) scores.masked_fill_(blocked, -std::numeric_limits<float>::infinity());
-  auto attn = torch::softmax(scores.to(torch::kFloat), -1).to(compute);
-  return decode_linear(to_out, merge_heads(torch::matmul(attn, values.to(compute))).to(x.scalar_type()));
+  if (T == 1 && g_fast_gemv && x.device().is_cpu() && gemv_available_fp32())  // straight over the cache rows
+    return decode_linear(to_out, attend_cached_rows(cache, at.layer, qkv[0], seq, lens).to(x.scalar_type()));
+  std::vector<torch::Tensor> out;  // one sequence at a time over its own slots
+  for (int64_t b = 0; b < B; ++b)
+    out.push_back(attend_over(q.narrow(0, b, 1), sequence_rows(cache, K, seq[b], lens[b]),
+                              sequence_rows(cache, V, seq[b], lens[b]), blocked, T == 1, scale));
+  return decode_linear(to_out, merge_heads(B == 1 ? out[0] : torch::cat(out, 0)).to(x.scalar_type()));
 }
 
 GluFeedForwardImpl::GluFeedForwardImpl(int64_t dim) {
@@ -287,7 +312,7 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
     parts.push_back({W.data_ptr(), has_bias ? (*l)->bias.data_ptr() : nullptr, out.back().data_ptr(), W.size(0)});
   }
   gemv_parts(parts.data(), int(parts.size()), x.data_ptr(), x.size(-1), x.scalar_type() == torch::kBFloat16,
-             split_rows);
+             split_rows, x.numel() / x.size(-1));
   return out;
 }
 
@@ -307,10 +332,10 @@ DecoderImpl::DecoderImpl(const ModelConfig& c) {
 }
 
 torch::Tensor DecoderImpl::run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start,
-                                      int64_t split_prefix) {
+                                      int64_t split_prefix, const DecodeRows* rows) {
   for (size_t l = 0; l < attn_layers.size(); ++l) {
     x = x + (split_prefix > 0 ? attn_layers[l]->forward_split(x, split_prefix, blocked)
-                              : attn_layers[l]->forward(x, blocked, {cache, l, start}));
+                              : attn_layers[l]->forward(x, blocked, {cache, l, start, rows}));
     x = x + ff_layers[l]->forward(x);
   }
   return final_norm->forward(x);
@@ -335,6 +360,8 @@ void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
   const int64_t P = prefix.size(1);
   if (prefix.size(0) != 1) fail("KV cache prefill: batch must be 1, got {}", prefix.size(0));
   if (P > cache.capacity) fail("KV cache prefill: prefix {} exceeds capacity {}", P, cache.capacity);
+  if (cache.batch > 1 && P != cache.shared_prefix)
+    fail("KV cache prefill: prefix {} is not the {} slots the batch shares", P, cache.shared_prefix);
   cache.prefix_len = P;
   run_layers(prefix, blocked_mask(0, P, P, prefix.device()), &cache, 0);
   cache.length = P;
@@ -350,6 +377,20 @@ torch::Tensor DecoderImpl::step(KVCache& cache, const torch::Tensor& x, int64_t 
   auto h = run_layers(x, blocked_mask(slot, T, cache.prefix_len, x.device()), &cache, slot);
   cache.length = slot + T;
   return h;
+}
+
+torch::Tensor DecoderImpl::step_rows(KVCache& cache, const torch::Tensor& x, const DecodeRows& rows) {
+  const int64_t B = x.size(0);
+  if (x.size(1) != 1 || int64_t(rows.sequence.size()) != B || int64_t(rows.slot.size()) != B)
+    fail("KV cache step: {} sequences and {} slots for a batch of {} x {} positions", rows.sequence.size(),
+         rows.slot.size(), B, x.size(1));
+  for (int64_t b = 0; b < B; ++b) {
+    if (rows.sequence[b] < 0 || rows.sequence[b] >= cache.batch)
+      fail("KV cache step: sequence {} outside the cache's {}", rows.sequence[b], cache.batch);
+    if (rows.slot[b] < cache.prefix_len || rows.slot[b] >= cache.capacity)
+      fail("KV cache step: slot {} outside [{}, {})", rows.slot[b], cache.prefix_len, cache.capacity);
+  }
+  return run_layers(x, {}, &cache, 0, 0, &rows);
 }
 
 // ---- whole model --------------------------------------------------------------------
@@ -418,7 +459,7 @@ torch::Tensor TreeMeshGPTImpl::embed_inputs(const torch::Tensor& kind, const tor
 // Linear / ReLU / Linear / ReLU / Linear; one position goes through the decode GEMVs
 // (LibTorch's batch-1 bf16 linear is several times slower), a batch through forward().
 static torch::Tensor run_head(torch::nn::Sequential& head, const torch::Tensor& x) {
-  if (torch::GradMode::is_enabled() || x.numel() != x.size(-1)) return head->forward(x);
+  if (torch::GradMode::is_enabled() || x.numel() > kDecodeBatchRows * x.size(-1)) return head->forward(x);
   auto h = x.contiguous();
   for (auto& m : head->children()) {
     if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)) {

@@ -4,6 +4,7 @@
 // instructions: there would be nothing but the fallback to compare.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -177,6 +178,84 @@ TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
       EXPECT_TRUE(torch::equal(decode_linear(lin, x), lin->forward(x))) << "fallback " << in << "x" << out;
     }
   }
+}
+
+// Batched decoding: n inputs through one call give, bit for bit, what each gives alone, for
+// every group size of the kernels (1 to 4 inputs per register group, then more groups),
+// widths with and without vector tails, row counts around the row blocks, both dtypes, and
+// the two-thread split.
+TEST(ModelGemv, BatchedRowsEqualEachInputAloneBitForBit) {
+  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX512-BF16 on this CPU: the kernels cannot run";
+  std::mt19937 gen(21);
+  std::normal_distribution<float> normal(0.f, 1.f);
+  for (bool bf16 : {false, true})
+    for (int64_t in : {33, 64, 1024})
+      for (int64_t out : {5, 17, 130})
+        for (int64_t n : {1, 2, 3, 4, 5, 7, 9}) {
+          const size_t es = bf16 ? 2 : 4;
+          std::vector<uint8_t> W(size_t(out * in) * es), b(size_t(out) * es), x(size_t(n * in) * es);
+          auto fill = [&](std::vector<uint8_t>& v) {
+            for (size_t i = 0; i < v.size() / es; ++i) {
+              const float f = normal(gen);
+              if (bf16) {
+                const uint16_t h = to_bf16(f);
+                std::memcpy(v.data() + 2 * i, &h, 2);
+              } else {
+                std::memcpy(v.data() + 4 * i, &f, 4);
+              }
+            }
+          };
+          fill(W), fill(b), fill(x);
+          std::vector<uint8_t> batched(size_t(n * out) * es), alone(size_t(n * out) * es);
+          GemvPart part{W.data(), b.data(), batched.data(), out};
+          gemv_parts(&part, 1, x.data(), in, bf16, split_two_threads, n);
+          for (int64_t k = 0; k < n; ++k) {
+            GemvPart one{W.data(), b.data(), alone.data() + size_t(k * out) * es, out};
+            gemv_parts(&one, 1, x.data() + size_t(k * in) * es, in, bf16, split_ragged);
+          }
+          EXPECT_EQ(batched, alone) << (bf16 ? "bf16" : "fp32") << " in " << in << " out " << out << " n " << n;
+        }
+}
+
+// Batched attention over a cache whose prefix is stored once: each query's output is bit for
+// bit the single-query kernel's over a contiguous copy of its own slots, for sequences of
+// different lengths, 1 to 6 queries, a head width with a register path (64) and one without
+// (48), fp32 and bf16 caches.
+TEST(ModelGemv, AttendCachedBatchEqualsEachQueryAloneBitForBit) {
+  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512 on this CPU";
+  torch::manual_seed(8);
+  for (int64_t width : {48, 64})
+    for (bool bf16 : {false, true})
+      for (int64_t n : {1, 3, 6}) {
+        const int64_t heads = 3, prefix = 37, tail = 20, slots = prefix + n * tail;
+        const auto dtype = bf16 ? torch::kBFloat16 : torch::kFloat;
+        auto K = (torch::randn({heads, slots, width}) * 2).to(dtype), V = torch::randn({heads, slots, width}).to(dtype);
+        auto q = torch::randn({n, heads * width});
+        std::vector<int64_t> seq(static_cast<size_t>(n), 0), lens(static_cast<size_t>(n), 0);
+        for (int64_t b = 0; b < n; ++b) seq[b] = n - 1 - b, lens[b] = prefix + 1 + (b * 7) % tail;
+        const int64_t stride = *std::max_element(lens.begin(), lens.end());
+        auto out = torch::empty({n, heads * width}), scratch = torch::empty({n * heads * stride});
+        const float scale = 0.125f;
+        attend_cached({K.data_ptr(), V.data_ptr(), bf16, slots, prefix, tail}, seq.data(), lens.data(), n,
+                      q.data_ptr<float>(), out.data_ptr<float>(), scratch.data_ptr<float>(), heads, stride, width,
+                      scale, split_two_threads);
+        for (int64_t b = 0; b < n; ++b) {
+          const int64_t len = lens[b];
+          auto own = torch::cat({K.narrow(1, 0, prefix), K.narrow(1, prefix + seq[b] * tail, len - prefix)}, 1).contiguous();
+          auto own_v = torch::cat({V.narrow(1, 0, prefix), V.narrow(1, prefix + seq[b] * tail, len - prefix)}, 1).contiguous();
+          auto qb = q[b].contiguous();
+          auto alone = torch::empty({heads * width}), s1 = torch::empty({heads * len});
+          if (bf16)
+            attend_one_bf16(reinterpret_cast<const uint16_t*>(own.data_ptr()),
+                            reinterpret_cast<const uint16_t*>(own_v.data_ptr()), qb.data_ptr<float>(),
+                            alone.data_ptr<float>(), s1.data_ptr<float>(), heads, len, len, width, scale, split_ragged);
+          else
+            attend_one_fp32(own.data_ptr<float>(), own_v.data_ptr<float>(), qb.data_ptr<float>(), alone.data_ptr<float>(),
+                            s1.data_ptr<float>(), heads, len, len, width, scale, split_ragged);
+          EXPECT_TRUE(torch::equal(out[b], alone)) << "width " << width << (bf16 ? " bf16" : " fp32") << " n " << n
+                                                   << " query " << b;
+        }
+      }
 }
 
 // The single-query attention kernels against LibTorch's softmax attention, for the head

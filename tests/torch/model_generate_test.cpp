@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "treemesh/error.hpp"
@@ -95,6 +96,81 @@ TEST(ModelGenerate, MaxFacesStopsGeneration) {
   // the same draws up to the limit
   EXPECT_EQ(r.mesh.F, std::vector<Face>(free_run.mesh.F.begin(), free_run.mesh.F.begin() + 3));
   EXPECT_LT(r.steps, free_run.steps);
+}
+
+// Several seeds decoded together: each sample is bit for bit the same seed decoded alone
+// (targets, vertices, faces, steps, stop reason), in fp32 and bf16, with samples that stop
+// at different steps (EOS, max-steps) leaving the batch while the others go on.
+TEST(ModelGenerate, BatchedSamplesAreBitIdenticalToEachSeedAlone) {
+  init_torch_threads();
+  for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
+    auto m = small_random_model(31);
+    {  // EOS near the top: these seeds end at different steps (fp32: 63, 64, 103 and 150)
+      torch::NoGradGuard ng;
+      m->head_coord1->ptr<torch::nn::LinearImpl>(4)->bias[m->config().num_classes() + 1] += 0.2;
+    }
+    m->to_dtype(dtype);
+    torch::manual_seed(3);
+    auto points = torch::rand({256, 3}) - 0.5;
+    GenerateOptions o;
+    o.max_steps = 150;
+    o.seed = 100;
+    o.samples = 6;
+    auto batch = generate_meshes(*m, points, o);
+    ASSERT_EQ(batch.size(), 6u);
+    std::set<int64_t> stop_steps;
+    for (int64_t k = 0; k < o.samples; ++k) {
+      GenerateOptions one = o;
+      one.samples = 1;
+      one.seed = o.seed + uint64_t(k);
+      auto alone = generate_mesh(*m, points, one);
+      const auto& b = batch[size_t(k)];
+      EXPECT_EQ(b.targets, alone.targets) << "sample " << k << (dtype == torch::kFloat ? " fp32" : " bf16");
+      EXPECT_EQ(b.mesh.V, alone.mesh.V) << "sample " << k;
+      EXPECT_EQ(b.mesh.F, alone.mesh.F) << "sample " << k;
+      EXPECT_EQ(b.steps, alone.steps) << "sample " << k;
+      EXPECT_EQ(b.stop_reason, alone.stop_reason) << "sample " << k;
+      stop_steps.insert(b.steps);
+    }
+    EXPECT_GE(stop_steps.size(), 2u) << "the samples should stop at different steps";
+  }
+}
+
+// --trace: one record per step, the accepted targets in order, the raw z logits' top k.
+// The reference's re-sampling (a duplicate face with an empty stack decoded again on the
+// cache) changes nothing before its first re-run, and each re-run takes one more cache slot.
+TEST(ModelGenerate, TraceAndReferenceResampling) {
+  auto m = small_random_model(15);  // greedy: a duplicate face with an empty stack at step 7
+  torch::manual_seed(5);
+  auto points = torch::rand({256, 3}) - 0.5;
+  GenerateOptions o;
+  o.max_steps = 400;
+  o.sampling.greedy = true;
+  std::vector<TraceStep> ours, theirs;
+  o.trace = [&](const TraceStep& t) { ours.push_back(t); };
+  auto a = generate_mesh(*m, points, o);
+  ASSERT_EQ(int64_t(ours.size()), a.steps);
+  for (size_t i = 0; i < ours.size(); ++i) {
+    EXPECT_EQ(ours[i].step, int64_t(i));
+    EXPECT_EQ(ours[i].target, a.targets[i]);
+    EXPECT_EQ(ours[i].z_top.size(), size_t(o.sampling.top_k));
+    EXPECT_GE(ours[i].z_top.front().second, ours[i].z_top.back().second);
+  }
+  o.reference_resampling = true;
+  o.trace = [&](const TraceStep& t) { theirs.push_back(t); };
+  auto b = generate_mesh(*m, points, o);
+  size_t first = 0;
+  while (first < ours.size() && ours[first].resamples == 0) ++first;
+  ASSERT_LT(first, ours.size()) << "no duplicate face with an empty stack in 400 steps: pick another model seed";
+  ASSERT_GT(theirs.size(), first);
+  for (size_t i = 0; i < first; ++i) EXPECT_EQ(theirs[i].target, ours[i].target) << "step " << i;
+  EXPECT_TRUE(theirs[first].rerun);
+  int64_t reruns = 0;
+  for (const TraceStep& t : theirs) {
+    EXPECT_EQ(t.slot, m->config().latent_queries + t.step + reruns) << "step " << t.step;
+    reruns += t.rerun;
+  }
+  EXPECT_GE(reruns, 1);
 }
 
 // The CLI's sampling options write into SamplingParams: --paper is top-k 5 wherever --top-k

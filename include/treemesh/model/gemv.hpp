@@ -20,6 +20,10 @@ using RowSplitter = void (*)(int64_t rows, void* ctx, void (*body)(void* ctx, in
 // numbered one after another, so one parallel region covers them all (one part: a plain
 // GEMV). W: [out, in] row-major per part; bf16 selects uint16 bf16 bit patterns for W, b, x
 // and y, else fp32. split: the caller's splitter over the rows.
+//   n inputs at once (batched decoding): x [n, in] row-major and each part's y [n, out].
+//   Every weight row is read from memory once for all n, and each (row, input) sum runs the
+//   same instructions in the same order as with n = 1, so a batch gives each input bit for
+//   bit what it would get alone.
 struct GemvPart {
   const void* W;
   const void* b;  // may be null
@@ -27,11 +31,12 @@ struct GemvPart {
   int64_t out;
 };
 // On a CPU without the kernel's instructions this runs gemv_parts_reference (serially).
-void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split);
+void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split,
+                int64_t n = 1);
 // The definition the kernels are tested against, one scalar row at a time: y[r] = sum over i
 // in index order of W[r][i] x[i], in fp32, plus b[r]; bf16 widens W, b and x exactly and rounds
-// the sum once to bf16 (nearest even). [O(rows * in)]
-void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16);
+// the sum once to bf16 (nearest even). [O(n * rows * in)]
+void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, int64_t n = 1);
 
 // A RowSplitter body over [0, rows) run as one contiguous range per thread, ranges made of
 // whole `align`-row units, in one OpenMP parallel region (LibTorch's at::parallel_for costs
@@ -39,10 +44,27 @@ void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64
 // or for fewer than 2 * align rows. [O(1) + the body]
 void split_rows_openmp(int64_t rows, int threads, int64_t align, void* ctx, void (*body)(void*, int64_t, int64_t));
 
-// Single-query attention of one layer over an fp32 cache: per head hh, scores = K_hh q_hh *
-// scale, softmax, out_hh = sum_j p_j V_hh[j]. K, V: [heads, capacity, width] (rows [0, len)
-// used); q, out: [heads * width]; scratch: [heads * len]. Heads split over the threads.
-// [O(heads * len * width)]
+// A layer's K and V as the batched decode kernels read them: per head `slots` rows of
+// `width` elements (fp32, or bf16 bit patterns widened exactly as they are read). Rows
+// [0, prefix) are shared by every query (the point-cloud prefix, stored once); query b's row
+// t >= prefix is row t + rows[b] * tail_stride (each sequence's own steps).
+struct AttendCache {
+  const void* K;
+  const void* V;
+  bool bf16;
+  int64_t slots, prefix, tail_stride;
+};
+// Single-query attention of one layer for n queries (one per sequence of a batch), query b
+// over its slots [0, lens[b]): per head hh, scores = K_hh q_hh * scale, softmax, out_hh =
+// sum_j p_j V_hh[j]. q, out: [n, heads * width]; rows: [n] the queries' sequences; scratch:
+// [n * heads * len_stride], len_stride >= every lens[b]. Heads split over the threads; a
+// head's shared prefix rows are read once for up to 4 queries. Each query's result is bit for
+// bit the same as alone (same instructions, same order). [O(heads * sum(lens) * width)]
+void attend_cached(const AttendCache& cache, const int64_t* rows, const int64_t* lens, int64_t n, const float* q,
+                   float* out, float* scratch, int64_t heads, int64_t len_stride, int64_t width, float scale,
+                   RowSplitter split);
+// One query over a plain cache, K, V: [heads, capacity, width] (rows [0, len) used); q, out:
+// [heads * width]; scratch: [heads * len]. [O(heads * len * width)]
 void attend_one_fp32(const float* K, const float* V, const float* q, float* out, float* scratch, int64_t heads,
                      int64_t capacity, int64_t len, int64_t width, float scale, RowSplitter split);
 // The same over a bf16 cache (uint16 bit patterns), widened exactly to fp32 as it is read:

@@ -119,10 +119,17 @@ TORCH_MODULE(CloudEncoder);
 // Where one call of a decoder attention layer keeps its keys and values: layer `layer` of a
 // KV cache, the call's T positions at slots [start, start + T) and attending to slots
 // [0, start + T); or no cache (the full forward: the keys and values are the call's own).
+// rows: for a batch of B sequences sharing the cache's prefix (T = 1), batch row b is cache
+// sequence rows->sequence[b] at slot rows->slot[b] (start unused); null: one sequence,
+// number 0, at `start`.
+struct DecodeRows {
+  std::vector<int64_t> sequence, slot;
+};
 struct CacheSlots {
   KVCache* cache = nullptr;
   size_t layer = 0;
   int64_t start = 0;
+  const DecodeRows* rows = nullptr;
 };
 
 // Decoder self-attention (keys to_q, to_k, to_v, to_out; no biases).
@@ -130,9 +137,10 @@ class SelfAttentionImpl : public torch::nn::Module {
  public:
   SelfAttentionImpl(int64_t dim, int64_t heads, int64_t head_dim);
   // Normed x [B, T, D] -> [B, T, D] (no residual). blocked [T, keys] true where a position
-  // may not attend, or undefined (everything visible). With a cache (B = 1) the call's keys
-  // and values are written to its slots first and attention runs over the cache; one
-  // position on the CPU goes through the GEMV and single-query kernels (gemv.hpp).
+  // may not attend, or undefined (everything visible). With a cache (B = 1, or B sequences
+  // of one position each) the call's keys and values are written to its slots first and
+  // attention runs over the cache; one position per sequence on the CPU goes through the
+  // GEMV and single-query kernels (gemv.hpp).
   // [O(B T (D^2 + keys D))]
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at = {});
   // The full forward's attention without forming the masked (prefix x sequence) block:
@@ -213,6 +221,10 @@ class DecoderImpl : public torch::nn::Module {
   // attends to the prefix and to slots [0, slot + i]. -> hidden [1, T, D] after the final
   // norm. [O(depth T (D^2 + (slot + T) D))]
   torch::Tensor step(KVCache& cache, const torch::Tensor& x, int64_t slot);
+  // A batch of sequences one position each: x [B, 1, D], batch row b being cache sequence
+  // rows.sequence[b] at slot rows.slot[b]; the weights are read once for all B, and each
+  // row's result is the one it would get alone. -> [B, 1, D]. [O(depth (D^2 + B slot D))]
+  torch::Tensor step_rows(KVCache& cache, const torch::Tensor& x, const DecodeRows& rows);
 
   torch::nn::ModuleList layers{nullptr};
   std::vector<AttentionLayer> attn_layers;
@@ -225,7 +237,7 @@ class DecoderImpl : public torch::nn::Module {
   // split_prefix > 0: the full forward's split attention, `blocked` the sequence rows'
   // additive mask (0 / -inf, fp32).
   torch::Tensor run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start,
-                           int64_t split_prefix = 0);
+                           int64_t split_prefix = 0, const DecodeRows* rows = nullptr);
 };
 TORCH_MODULE(Decoder);
 
@@ -281,8 +293,10 @@ torch::Tensor dequantize_tensor(const torch::Tensor& q, int bits);
 // buffers. These are exactly the reference state-dict keys.
 std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& m);
 
-// y = lin(x) for one position on the CPU with the AVX-512 GEMV kernels (gemv.hpp) when
-// possible (no grad, contiguous, same dtype), else lin->forward(x). x [.., in] with one row.
+// y = lin(x) for one position, or a few (a batch of decodes: up to kDecodeBatchRows rows), on
+// the CPU with the AVX-512 GEMV kernels (gemv.hpp) when possible (no grad, contiguous, same
+// dtype), else lin->forward(x). x [.., in]. A row's result does not depend on the others.
+inline constexpr int64_t kDecodeBatchRows = 16;
 torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x);
 // Several linears of the same x (a layer's q, k, v) in one parallel region; each falls back
 // to forward() unless all can use the GEMV kernels.
