@@ -24,6 +24,7 @@ struct BenchArgs {
   int64_t prefix = 2048, window = 16;
   std::string at = "100,10000";
   bool bf16 = false, json = false, torch_gemv = false;
+  int64_t batch = 1;  // > 1: also time that many sequences decoded together
   std::string device = "cpu";
   int threads = 0;
 };
@@ -96,16 +97,35 @@ int run_bench(const BenchArgs& a) {
   auto dtype = m->dtype_probe().scalar_type();
   const int64_t P = a.prefix, Q = cfg.num_classes();
   const int64_t last = *std::max_element(starts.begin(), starts.end()) + a.window;
+  const int64_t N = std::max<int64_t>(1, a.batch);
   KVCache cache;
-  cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + last, torch::TensorOptions().dtype(dtype).device(dev));
+  cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + last, torch::TensorOptions().dtype(dtype).device(dev), N, P);
+  // The prefix: the point encoder over the model's input points, then the prefill through the
+  // decoder; a bf16 prefill both ways (blocked bf16 attention, and the fp32 attention it
+  // replaced) when the fast one applies.
   auto t0 = Clock::now();
-  m->decoder->prefill(cache, torch::randn({1, P, cfg.width}).to(dtype).to(dev));
+  auto latents = m->prefix_from_latents(m->encode_points((torch::rand({1, cfg.input_points, 3}) - 0.5).to(dev)));
+  synchronize(dev);
+  const double encoder_s = seconds_since(t0);
+  auto prefix = torch::randn({1, P, cfg.width}).to(dtype).to(dev);
+  double prefill_fp32_attention_s = 0;
+  const bool compare_prefill = a.bf16 && dev.is_cpu();
+  if (compare_prefill) {
+    set_fast_prefix(false);
+    t0 = Clock::now();
+    m->decoder->prefill(cache, prefix);
+    prefill_fp32_attention_s = seconds_since(t0);
+    set_fast_prefix(true);
+  }
+  t0 = Clock::now();
+  m->decoder->prefill(cache, prefix);
+  synchronize(dev);
   const double prefill_s = seconds_since(t0);
   // Slots past the prefix hold random keys/values: a step's cost depends on its slot only
   // (it reads K/V [0, slot]); running 10,000 real steps first would measure the same thing.
   for (size_t l = 0; l < cache.k.size(); ++l) {
-    cache.k[l].narrow(2, P, last).normal_();
-    cache.v[l].narrow(2, P, last).normal_();
+    cache.k[l].narrow(2, P, cache.k[l].size(2) - P).normal_();
+    cache.v[l].narrow(2, P, cache.v[l].size(2) - P).normal_();
   }
   const int64_t weight_bytes = step_weight_bytes(*m);
   auto i64 = torch::TensorOptions().dtype(torch::kLong);
@@ -118,74 +138,98 @@ int run_bench(const BenchArgs& a) {
   out["prefix"] = P;
   out["parameters"] = parameter_count(cfg);
   out["step_weight_bytes"] = weight_bytes;
+  out["encoder_seconds"] = encoder_s;
   out["prefill_seconds"] = prefill_s;
+  if (compare_prefill) out["prefill_fp32_attention_seconds"] = prefill_fp32_attention_s;
+  out["prefix_seconds"] = encoder_s + prefill_s;
   out["windows"] = nlohmann::json::array();
   for (int64_t s0 : starts) {
     // one full token step: input embedding, decoder step, z, y and x heads; the time of each
-    // part is summed into parts[] (item() forces completion on every device)
+    // part is summed into parts[] (item() forces completion on every device). `n` sequences
+    // decode together (their rows of one batch), each with its own input and heads.
     double parts[3] = {0, 0, 0};
-    auto run_step = [&](int64_t s) {
+    auto run_step = [&](int64_t s, int64_t n) {
       auto t = Clock::now();
-      auto kind = torch::full({1, 1}, int64_t(InputKind::Edge), i64);
-      auto u = torch::randint(0, Q, {1, 1, 3}, i64), v = torch::randint(0, Q, {1, 1, 3}, i64);
+      auto kind = torch::full({n, 1}, int64_t(InputKind::Edge), i64);
+      auto u = torch::randint(0, Q, {n, 1, 3}, i64), v = torch::randint(0, Q, {n, 1, 3}, i64);
       auto emb = m->embed_inputs(kind, u, v, torch::full({1}, s, i64));
+      DecodeRows rows;
+      for (int64_t b = 0; b < n; ++b) rows.sequence.push_back(b), rows.slot.push_back(P + s);
       synchronize(dev);
       parts[0] += seconds_since(t);
       t = Clock::now();
-      auto h = m->decoder->step(cache, emb, P + s);
+      auto h = m->decoder->step_rows(cache, emb, rows);
       synchronize(dev);
       parts[1] += seconds_since(t);
-      t = Clock::now();
+      t = Clock::now();  // the heads over every row at once, as generate runs them
       auto z = m->logits_z(h).argmax(-1).clamp_max(Q - 1);
       auto y = m->logits_y(h, z).argmax(-1);
-      auto x = m->logits_x(h, z, y).argmax(-1).item<int64_t>();
+      auto x = m->logits_x(h, z, y).argmax(-1).sum().item<int64_t>();
       parts[2] += seconds_since(t);
       return x;
     };
-    cache.length = P + s0;
-    run_step(s0);  // warm-up at this length
-    cache.length = P + s0;
-    parts[0] = parts[1] = parts[2] = 0;
-    auto t = Clock::now();
-    for (int64_t s = s0; s < s0 + a.window; ++s) run_step(s);
-    const double sec = seconds_since(t) / double(a.window);
-    const int64_t kv = cache.bytes_read_at(P + s0 + a.window / 2);
-    nlohmann::ordered_json w;
-    w["step"] = s0;
-    w["tokens_per_second"] = 1.0 / sec;
-    w["ms_per_token"] = sec * 1e3;
-    w["kv_bytes_read"] = kv;
-    w["achieved_GBps"] = double(weight_bytes + kv) / sec / 1e9;
-    w["ms_embed"] = parts[0] * 1e3 / double(a.window);
-    w["ms_decoder"] = parts[1] * 1e3 / double(a.window);
-    w["ms_heads"] = parts[2] * 1e3 / double(a.window);
-    out["windows"].push_back(w);
+    for (int64_t n : N > 1 ? std::vector<int64_t>{1, N} : std::vector<int64_t>{1}) {
+      run_step(s0, n);  // warm-up at this length
+      parts[0] = parts[1] = parts[2] = 0;
+      auto t = Clock::now();
+      for (int64_t s = s0; s < s0 + a.window; ++s) run_step(s, n);
+      const double sec = seconds_since(t) / double(a.window);  // per step of all n
+      const int64_t kv = cache.bytes_read_at(P + s0 + a.window / 2);
+      nlohmann::ordered_json w;
+      w["step"] = s0;
+      w["sequences"] = n;
+      w["tokens_per_second"] = double(n) / sec;
+      w["ms_per_step"] = sec * 1e3;
+      w["ms_per_token"] = sec * 1e3 / double(n);
+      w["kv_bytes_read"] = kv;
+      w["achieved_GBps"] = double(weight_bytes + kv) / sec / 1e9;
+      w["ms_embed"] = parts[0] * 1e3 / double(a.window);
+      w["ms_decoder"] = parts[1] * 1e3 / double(a.window);
+      w["ms_heads"] = parts[2] * 1e3 / double(a.window);
+      out["windows"].push_back(w);
+    }
   }
   measure_bandwidth(dev, bw);  // again: the best of before and after the windows
   out["bandwidth_copy_GBps"] = bw.copy / 1e9;
   out["bandwidth_triad_GBps"] = bw.triad / 1e9;
   out["bandwidth_read_GBps"] = bw.read / 1e9;
-  for (auto& w : out["windows"]) {
-    const double sec = w["ms_per_token"].get<double>() / 1e3;
+  for (auto& w : out["windows"]) {  // one sequence's bytes: the weights and its KV cache
+    const double sec = w["ms_per_step"].get<double>() / 1e3;
     w["bandwidth_fraction"] = double(weight_bytes + w["kv_bytes_read"].get<int64_t>()) / sec / bw.best();
     w["weights_only_fraction"] = double(weight_bytes) / sec / bw.best();
   }
+  // each batched window against the single-sequence window at the same step
+  for (auto& w : out["windows"])
+    if (w["sequences"].get<int64_t>() > 1)
+      for (auto& one : out["windows"])
+        if (one["sequences"].get<int64_t>() == 1 && one["step"] == w["step"])
+          w["time_vs_one_sequence"] = w["ms_per_step"].get<double>() / one["ms_per_step"].get<double>();
   if (a.json) {
     std::printf("%s\n", out.dump(2).c_str());
   } else {
-    std::printf("bench decode: %s %s on %s, %d threads, %s GEMV, prefix %lld (prefill %.1f s)\n", a.preset.c_str(),
-                a.bf16 ? "bf16" : "fp32", a.device.c_str(), at::get_num_threads(),
-                fast_gemv_enabled() ? "treemesh AVX-512" : "torch", (long long)P, prefill_s);
-    std::printf("memory bandwidth (best before/after): copy %.1f GB/s, triad %.1f GB/s, read %.1f GB/s; weights read "
-                "per step %.1f MB\n", bw.copy / 1e9, bw.triad / 1e9, bw.read / 1e9, double(weight_bytes) / 1e6);
+    std::printf("bench decode: %s %s on %s, %d threads, %s GEMV\n", a.preset.c_str(), a.bf16 ? "bf16" : "fp32",
+                a.device.c_str(), at::get_num_threads(), fast_gemv_enabled() ? "treemesh AVX-512" : "torch");
+    std::printf("prefix %lld: point encoder %.2f s + prefill %.2f s = %.2f s", (long long)P, encoder_s, prefill_s,
+                encoder_s + prefill_s);
+    if (compare_prefill)
+      std::printf(" (prefill with the fp32 attention path: %.2f s, %.2fx)", prefill_fp32_attention_s,
+                  prefill_fp32_attention_s / std::max(1e-9, prefill_s));
+    std::printf("\nmemory bandwidth (best before/after): copy %.1f GB/s, triad %.1f GB/s, read %.1f GB/s; weights "
+                "read per step %.1f MB\n", bw.copy / 1e9, bw.triad / 1e9, bw.read / 1e9, double(weight_bytes) / 1e6);
+    for (auto& w : out["windows"]) {
+      const int64_t n = w["sequences"].get<int64_t>();
+      std::printf("step %6lld x%lld: %8.2f tokens/s  %8.2f ms/step  KV %.1f MB/seq  %.1f%% of bandwidth (one sequence's bytes)",
+                  (long long)w["step"].get<int64_t>(), (long long)n, w["tokens_per_second"].get<double>(),
+                  w["ms_per_step"].get<double>(), double(w["kv_bytes_read"].get<int64_t>()) / 1e6,
+                  100 * w["bandwidth_fraction"].get<double>());
+      if (w.contains("time_vs_one_sequence"))
+        std::printf("  = %.2fx the time of one sequence", w["time_vs_one_sequence"].get<double>());
+      std::printf("\n");
+    }
     for (auto& w : out["windows"])
-      std::printf("step %6lld: %8.2f tokens/s  %8.2f ms/token  KV %.1f MB  %.2f GB/s = %.1f%% of bandwidth\n",
-                  (long long)w["step"].get<int64_t>(), w["tokens_per_second"].get<double>(),
-                  w["ms_per_token"].get<double>(), double(w["kv_bytes_read"].get<int64_t>()) / 1e6,
-                  w["achieved_GBps"].get<double>(), 100 * w["bandwidth_fraction"].get<double>());
-    for (auto& w : out["windows"])
-      std::printf("step %6lld: embed %.2f ms, decoder %.2f ms, heads %.2f ms\n", (long long)w["step"].get<int64_t>(),
-                  w["ms_embed"].get<double>(), w["ms_decoder"].get<double>(), w["ms_heads"].get<double>());
+      std::printf("step %6lld x%lld: embed %.2f ms, decoder %.2f ms, heads %.2f ms\n", (long long)w["step"].get<int64_t>(),
+                  (long long)w["sequences"].get<int64_t>(), w["ms_embed"].get<double>(), w["ms_decoder"].get<double>(),
+                  w["ms_heads"].get<double>());
   }
   return 0;
 }
@@ -201,6 +245,9 @@ const bool registered = add_command(
   sub.add_flag("--bf16", a->bf16, "bf16 weights and KV cache");
   sub.add_flag("--json", a->json, "print JSON");
   sub.add_flag("--torch-gemv", a->torch_gemv, "use torch::linear for the decode GEMVs (comparison)");
+  sub.add_option("--batch", a->batch,
+                 "also time N sequences decoding together (generate --samples N), beside one")
+      ->check(CLI::Range(int64_t{1}, kDecodeBatchRows));
   sub.add_option("--device", a->device, "cpu or cuda[:N]")->capture_default_str();
   add_threads_option(sub, a->threads);
   return [a] { return run_bench(*a); };

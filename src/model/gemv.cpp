@@ -41,6 +41,9 @@ struct Bf16Job {
   int64_t in, n, out;  // x [n, in], y [n, out]
 };
 
+// The fixed-count loops over rows, inputs and vector chunks carry `#pragma GCC unroll`: at
+// -O2 GCC otherwise keeps the accumulator arrays in memory, and every dpbf16ps / FMA waits
+// for a store and a load (measured: 2.6x slower for 4 inputs, 1.6x for one).
 // R rows from r times NB inputs from b0: R x NB accumulators over the NB inputs, each row
 // stream prefetched 512 bytes ahead (8 rows with that distance measured best here: about
 // 20% over 4 rows without). Every (row, input) sum runs the same instructions in the same
@@ -53,18 +56,25 @@ __attribute__((target("avx512f,avx512bf16"))) inline void bf16_block(const Bf16J
   const uint16_t* w0 = j.W + r * in;
   const uint16_t* x0 = j.x + b0 * in;
   __m512 acc[R][NB];
+  #pragma GCC unroll 16
   for (int k = 0; k < R; ++k)
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_setzero_ps();
   for (int64_t i = 0; i < vec; i += 32) {
     __m512bh xv[NB];
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) xv[b] = (__m512bh)_mm512_loadu_si512(x0 + b * in + i);
+    #pragma GCC unroll 16
     for (int k = 0; k < R; ++k) {
       _mm_prefetch(reinterpret_cast<const char*>(w0 + k * in + i + 256), _MM_HINT_T0);
       const __m512bh wv = (__m512bh)_mm512_loadu_si512(w0 + k * in + i);
+      #pragma GCC unroll 16
       for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_dpbf16_ps(acc[k][b], wv, xv[b]);
     }
   }
+  #pragma GCC unroll 16
   for (int k = 0; k < R; ++k)
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
       float s = _mm512_reduce_add_ps(acc[k][b]);
       for (int64_t i = vec; i < in; ++i) s += bf16_to_float(w0[k * in + i]) * bf16_to_float(x0[b * in + i]);
@@ -122,17 +132,24 @@ __attribute__((target("avx512f"))) inline void fp32_block(const F32Job& j, int64
   const float* w0 = j.W + r * in;
   const float* x0 = j.x + b0 * in;
   __m512 acc[R][NB];
+  #pragma GCC unroll 16
   for (int k = 0; k < R; ++k)
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_setzero_ps();
   for (int64_t i = 0; i < vec; i += 16) {
     __m512 xv[NB];
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) xv[b] = _mm512_loadu_ps(x0 + b * in + i);
+    #pragma GCC unroll 16
     for (int k = 0; k < R; ++k) {
       const __m512 wv = _mm512_loadu_ps(w0 + k * in + i);
+      #pragma GCC unroll 16
       for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_fmadd_ps(wv, xv[b], acc[k][b]);
     }
   }
+  #pragma GCC unroll 16
   for (int k = 0; k < R; ++k)
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
       float s = _mm512_reduce_add_ps(acc[k][b]);
       for (int64_t i = vec; i < in; ++i) s += w0[k * in + i] * x0[b * in + i];
@@ -224,17 +241,24 @@ __attribute__((target("avx512f"))) inline void score_rows(const AttendJob<R>& j,
                                                           const float* const* q, float* const* p, int64_t t) {
   const int64_t W = j.width, vec = W / R::kLanes * R::kLanes;
   __m512 acc[T][NB];
+  #pragma GCC unroll 16
   for (int r = 0; r < T; ++r)
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) acc[r][b] = _mm512_setzero_ps();
   for (int64_t i = 0; i < vec; i += R::kLanes) {
     __m512 qv[NB];
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) qv[b] = _mm512_loadu_ps(q[b] + i);
+    #pragma GCC unroll 16
     for (int r = 0; r < T; ++r) {
       const __m512 kv = R::load(K + r * W + i);
+      #pragma GCC unroll 16
       for (int b = 0; b < NB; ++b) acc[r][b] = _mm512_fmadd_ps(kv, qv[b], acc[r][b]);
     }
   }
+  #pragma GCC unroll 16
   for (int r = 0; r < T; ++r)
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
       float s = _mm512_reduce_add_ps(acc[r][b]);
       for (int64_t i = vec; i < W; ++i) s += R::scalar(K[r * W + i]) * q[b][i];
@@ -276,9 +300,12 @@ __attribute__((target("avx512f"))) inline void weigh_range(const typename R::T* 
   for (int64_t t = t0; t < t1; ++t) {
     const typename R::T* v = V + (t - t0) * W;
     __m512 vv[NV];
+    #pragma GCC unroll 16
     for (int c = 0; c < NV; ++c) vv[c] = R::load(v + 16 * c);
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
       const __m512 wv = _mm512_set1_ps(p[b][t] * inv[b]);
+      #pragma GCC unroll 16
       for (int c = 0; c < NV; ++c) acc[b][c] = _mm512_fmadd_ps(wv, vv[c], acc[b][c]);
     }
   }
@@ -295,6 +322,7 @@ __attribute__((target("avx512f"))) void attend_group(const AttendJob<R>& j, int6
   float* p[NB];
   float inv[NB];
   int64_t len[NB], P = j.prefix;
+  #pragma GCC unroll 16
   for (int b = 0; b < NB; ++b) {
     q[b] = j.q + ((b0 + b) * j.heads + h) * W;
     p[b] = j.scratch + ((b0 + b) * j.heads + h) * j.len_stride;
@@ -302,6 +330,7 @@ __attribute__((target("avx512f"))) void attend_group(const AttendJob<R>& j, int6
     P = std::min(P, len[b]);
   }
   score_range<R, NB>(j, K, q, p, 0, P);
+  #pragma GCC unroll 16
   for (int b = 0; b < NB; ++b) {
     const int64_t s = j.slot(b0 + b, P);
     score_range<R, 1>(j, K + s * W, &q[b], &p[b], P, len[b]);
@@ -309,16 +338,21 @@ __attribute__((target("avx512f"))) void attend_group(const AttendJob<R>& j, int6
   }
   if constexpr (NV > 0) {  // each query's head output stays in NV registers over the whole sum
     __m512 acc[NB][NV];
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b)
+      #pragma GCC unroll 16
       for (int c = 0; c < NV; ++c) acc[b][c] = _mm512_setzero_ps();
     weigh_range<R, NV, NB>(V, W, p, inv, acc, 0, P);
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
       weigh_range<R, NV, 1>(V + j.slot(b0 + b, P) * W, W, &p[b], &inv[b], &acc[b], P, len[b]);
       float* o = j.out + ((b0 + b) * j.heads + h) * W;
+      #pragma GCC unroll 16
       for (int c = 0; c < NV; ++c) _mm512_storeu_ps(o + 16 * c, acc[b][c]);
     }
   } else {
     const int64_t vec = W / R::kLanes * R::kLanes;
+    #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
       float* o = j.out + ((b0 + b) * j.heads + h) * W;
       for (int64_t d = 0; d < W; ++d) o[d] = 0.f;

@@ -80,14 +80,23 @@ class Sequence {
   int64_t index() const { return index_; }
   // The KV-cache slot of the current step. [O(1)]
   int64_t slot() const { return sh_.prefix_len + step_ + extra_slots_; }
-  const torch::Tensor& input() const { return emb_; }  // [1, 1, D]
+  const torch::Tensor& input() const { return emb_; }  // [1, 1, D], after embed()
+  // This step's input: kind, u and v grid positions (a batch embeds every sample at once).
+  int64_t input_kind() const { return int64_t(kind_); }
+  const IVec3& input_u() const { return u_; }
+  const IVec3& input_v() const { return v_; }
+  void set_input(torch::Tensor emb) { emb_ = std::move(emb); }
+  // The first draw of the step, in three parts so that a batch runs each head once for all:
+  // z from the raw z logits; then y and x (only when z is a vertex class). [O(Q log k)]
+  Sampled draw_z(std::vector<float> raw);
+  int draw_coordinate(std::vector<float> logits);
   // Starts step `step`: false (and the sample ends) when a rule stops it first. [O(1) + embedding]
   bool begin_step(int64_t step);
   enum class Next { Continue, End, Rerun };
   // The step from its hidden state h [1, 1, D]: draw, the duplicate rule, the decoder push.
   // Rerun: the reference's re-sampling wants this input decoded again at slot() + 1, handed
   // to finish_rerun. [O(head weights) per draw]
-  Next finish_step(const torch::Tensor& h);
+  Next finish_step(const torch::Tensor& h, Sampled first);
   Next finish_rerun(const torch::Tensor& h);
   // Ends the sample: its faces and counts. [O(faces)]
   GenerateResult finish(double seconds);
@@ -97,7 +106,7 @@ class Sequence {
 
  private:
   DrawContext draw_context(TreeDecoder::Phase phase) const;
-  Sampled sample_xyz(const torch::Tensor& h, const DrawContext& ctx, bool trace_logits);
+  Sampled sample_xyz(const torch::Tensor& h, const DrawContext& ctx);
   int32_t vertex_target(const IVec3& q) const;
   bool repeats_a_face(int32_t target) const { return face_keys_.count(cyclic_key(dec_.candidate_face(target))) > 0; }
   // Re-draws from h at rising temperature until a new face, STOP or EOS (`s` becomes the
@@ -124,6 +133,9 @@ class Sequence {
   int64_t step_ = 0, extra_slots_ = 0;  // extra: slots the reference's re-runs added
   TreeDecoder::Phase phase_ = TreeDecoder::Phase::ExpectA;
   torch::Tensor emb_;
+  InputKind kind_ = InputKind::Sos;
+  IVec3 u_{0, 0, 0}, v_{0, 0, 0};
+  DrawContext first_ctx_;
   TraceStep trace_;
 };
 
@@ -140,12 +152,10 @@ bool Sequence::begin_step(int64_t step) {
   }
   const EdgeIn in = dec_.next_input();
   const InputKind kind = in[0] < 0 ? InputKind::Sos : in[1] < 0 ? InputKind::Sos2 : InputKind::Edge;
-  auto position = [&](int32_t id) {
-    const IVec3 q = id >= 0 ? res_.mesh.V[id] : IVec3{0, 0, 0};
-    return torch::tensor({int64_t(q[0]), int64_t(q[1]), int64_t(q[2])}, sh_.i64).view({1, 1, 3});
-  };
-  auto kt = torch::full({1, 1}, int64_t(kind), sh_.i64);
-  emb_ = sh_.model.embed_inputs(kt, position(in[0]), position(in[1]), torch::full({1}, step, sh_.i64));
+  kind_ = kind;
+  u_ = in[0] >= 0 ? res_.mesh.V[in[0]] : IVec3{0, 0, 0};
+  v_ = in[1] >= 0 ? res_.mesh.V[in[1]] : IVec3{0, 0, 0};
+  first_ctx_ = draw_context(phase_);
   if (sh_.opt.trace) {
     trace_ = TraceStep{};
     trace_.sample = index_, trace_.step = step, trace_.slot = slot();
@@ -171,23 +181,38 @@ DrawContext Sequence::draw_context(TreeDecoder::Phase phase) const {
   return c;
 }
 
-Sampled Sequence::sample_xyz(const torch::Tensor& h, const DrawContext& ctx, bool trace_logits) {
-  Sampled s;
-  std::vector<float> raw = to_vector(sh_.model.logits_z(h));
-  if (trace_logits) {
+// z from raw logits under ctx; records the trace's logits when asked. [O(Q log k)]
+static int draw_z_class(const Shared& sh, std::vector<float> raw, const DrawContext& ctx, Rng& rng, double& eos_bias,
+                        TraceStep* trace) {
+  if (trace) {
     std::vector<int32_t> order(raw.size());
     for (size_t i = 0; i < raw.size(); ++i) order[i] = int32_t(i);
-    const size_t k = std::min(order.size(), size_t(std::max(1, sh_.sp.top_k > 0 ? sh_.sp.top_k : 10)));
+    const size_t k = std::min(order.size(), size_t(std::max(1, sh.sp.top_k > 0 ? sh.sp.top_k : 10)));
     std::partial_sort(order.begin(), order.begin() + k, order.end(),
                       [&](int32_t a, int32_t b) { return raw[a] > raw[b] || (raw[a] == raw[b] && a < b); });
-    for (size_t i = 0; i < k; ++i) trace_.z_top.emplace_back(order[i], raw[order[i]]);
-    trace_.stop_logit = raw[sh_.STOP], trace_.eos_logit = raw[sh_.EOS];
-    trace_.temperature = ctx.temperature, trace_.eos_bias = ctx.eos_bias;
+    for (size_t i = 0; i < k; ++i) trace->z_top.emplace_back(order[i], raw[order[i]]);
+    trace->stop_logit = raw[sh.STOP], trace->eos_logit = raw[sh.EOS];
+    trace->temperature = ctx.temperature, trace->eos_bias = ctx.eos_bias;
   }
   // the EOS bias grows while EOS survives the transforms (the same transformed logits are drawn from)
-  auto z = sh_.z_chain.apply(std::move(raw), ctx);
-  if (std::isfinite(z[sh_.EOS])) eos_bias_ += sh_.sp.eos_bias_per_step;
-  s.z_class = sh_.z_chain.chooser(z, rng_);
+  auto z = sh.z_chain.apply(std::move(raw), ctx);
+  if (std::isfinite(z[sh.EOS])) eos_bias += sh.sp.eos_bias_per_step;
+  return sh.z_chain.chooser(z, rng);
+}
+
+Sampled Sequence::draw_z(std::vector<float> raw) {
+  Sampled s;
+  s.z_class = draw_z_class(sh_, std::move(raw), first_ctx_, rng_, eos_bias_, sh_.opt.trace ? &trace_ : nullptr);
+  return s;
+}
+
+int Sequence::draw_coordinate(std::vector<float> logits) {
+  return sh_.coordinate_chain.sample(std::move(logits), rng_, first_ctx_);
+}
+
+Sampled Sequence::sample_xyz(const torch::Tensor& h, const DrawContext& ctx) {
+  Sampled s;
+  s.z_class = draw_z_class(sh_, to_vector(sh_.model.logits_z(h)), ctx, rng_, eos_bias_, nullptr);
   if (s.z_class >= sh_.Q) return s;
   auto zt = torch::full({1, 1}, int64_t(s.z_class), sh_.i64.device(sh_.dev));
   const int y = sh_.coordinate_chain.sample(to_vector(sh_.model.logits_y(h, zt)), rng_, ctx);
@@ -208,7 +233,7 @@ int32_t Sequence::resample(const torch::Tensor& h, Sampled& s) {
   for (int tries = 0; tries < sh_.sp.max_resamples; ++tries, ctx.temperature += sh_.sp.resample_temperature_step) {
     ctx.eos_bias = eos_bias_;
     ++trace_.resamples;
-    Sampled r = sample_xyz(h, ctx, false);
+    Sampled r = sample_xyz(h, ctx);
     if (r.z_class >= sh_.Q) {
       if (r.z_class == sh_.EOS) s = r;
       else s = Sampled{sh_.STOP};
@@ -224,8 +249,7 @@ int32_t Sequence::resample(const torch::Tensor& h, Sampled& s) {
   return kStop;
 }
 
-Sequence::Next Sequence::finish_step(const torch::Tensor& h) {
-  Sampled s = sample_xyz(h, draw_context(phase_), bool(sh_.opt.trace));
+Sequence::Next Sequence::finish_step(const torch::Tensor& h, Sampled s) {
   int32_t target = kStop;
   if (s.z_class < sh_.Q) {
     target = vertex_target(s.q);
@@ -292,6 +316,9 @@ class Generation {
   std::vector<GenerateResult> run();
 
  private:
+  // The first draw of every sample of a step: the z head over all rows h [A, 1, D], then the
+  // y and x heads over the rows whose z is a vertex class. [O(head weights + A Q log k)]
+  std::vector<Sampled> draw_batch(const std::vector<Sequence*>& batch, const torch::Tensor& h);
   void report(int64_t steps) const;
   double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
 
@@ -321,6 +348,38 @@ Generation::Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, cons
   for (int64_t k = 0; k < opt.samples; ++k) seqs_.emplace_back(sh_, k);
 }
 
+std::vector<Sampled> Generation::draw_batch(const std::vector<Sequence*>& batch, const torch::Tensor& h) {
+  const int64_t A = int64_t(batch.size());
+  std::vector<Sampled> draws(static_cast<size_t>(A));
+  auto zl = sh_.model.logits_z(h).to(torch::kFloat).to(torch::kCPU).contiguous();  // [A, 1, Q + 2]
+  std::vector<int64_t> vertex_rows;
+  for (int64_t b = 0; b < A; ++b) {
+    draws[b] = batch[b]->draw_z(to_vector(zl[b]));
+    if (draws[b].z_class < sh_.Q) vertex_rows.push_back(b);
+  }
+  if (vertex_rows.empty()) return draws;
+  const int64_t n = int64_t(vertex_rows.size());
+  auto idx = torch::tensor(vertex_rows, sh_.i64).to(sh_.dev);
+  auto hv = n == A ? h : h.index_select(0, idx);
+  auto zt = torch::empty({n, 1}, sh_.i64);
+  for (int64_t r = 0; r < n; ++r) zt[r][0] = int64_t(draws[vertex_rows[r]].z_class);
+  zt = zt.to(sh_.dev);
+  auto yl = sh_.model.logits_y(hv, zt).to(torch::kFloat).to(torch::kCPU).contiguous();
+  auto yt = torch::empty({n, 1}, sh_.i64);
+  for (int64_t r = 0; r < n; ++r) {
+    Sampled& d = draws[vertex_rows[r]];
+    d.q[1] = batch[vertex_rows[r]]->draw_coordinate(to_vector(yl[r]));
+    yt[r][0] = int64_t(d.q[1]);
+  }
+  auto xl = sh_.model.logits_x(hv, zt, yt.to(sh_.dev)).to(torch::kFloat).to(torch::kCPU).contiguous();
+  for (int64_t r = 0; r < n; ++r) {
+    Sampled& d = draws[vertex_rows[r]];
+    d.q[0] = batch[vertex_rows[r]]->draw_coordinate(to_vector(xl[r]));
+    d.q[2] = d.z_class;
+  }
+  return draws;
+}
+
 void Generation::report(int64_t steps) const {
   const Sequence* shown = nullptr;
   int64_t running = 0;
@@ -341,17 +400,24 @@ std::vector<GenerateResult> Generation::run() {
     for (Sequence& s : seqs_)
       if (s.running() && s.begin_step(step)) batch.push_back(&s);
     if (batch.empty()) break;
+    const int64_t A = int64_t(batch.size());
     DecodeRows rows;
-    std::vector<torch::Tensor> inputs;
-    for (Sequence* s : batch) {
-      rows.sequence.push_back(s->index());
-      rows.slot.push_back(s->slot());
-      inputs.push_back(s->input());
+    auto kind = torch::empty({A, 1}, sh_.i64), u = torch::empty({A, 1, 3}, sh_.i64), v = torch::empty({A, 1, 3}, sh_.i64);
+    for (int64_t b = 0; b < A; ++b) {
+      const Sequence& s = *batch[b];
+      rows.sequence.push_back(s.index());
+      rows.slot.push_back(s.slot());
+      kind[b][0] = s.input_kind();
+      for (int c = 0; c < 3; ++c) u[b][0][c] = int64_t(s.input_u()[c]), v[b][0][c] = int64_t(s.input_v()[c]);
     }
-    auto h = sh_.model.decoder->step_rows(sh_.cache, inputs.size() == 1 ? inputs[0] : torch::cat(inputs, 0), rows);
-    for (size_t b = 0; b < batch.size(); ++b) {
+    // every running sample's input, decoder step and heads at once (each row as alone)
+    auto emb = sh_.model.embed_inputs(kind, u, v, torch::full({1}, step, sh_.i64));
+    for (int64_t b = 0; b < A; ++b) batch[b]->set_input(emb.narrow(0, b, 1));
+    auto h = sh_.model.decoder->step_rows(sh_.cache, emb, rows);
+    const std::vector<Sampled> draws = draw_batch(batch, h);
+    for (int64_t b = 0; b < A; ++b) {
       Sequence& s = *batch[b];
-      if (s.finish_step(h.narrow(0, int64_t(b), 1)) == Sequence::Next::Rerun) {
+      if (s.finish_step(h.narrow(0, b, 1), draws[b]) == Sequence::Next::Rerun) {
         const DecodeRows again{{s.index()}, {s.slot() + 1}};
         s.finish_rerun(sh_.model.decoder->step_rows(sh_.cache, s.input(), again));
       }

@@ -134,6 +134,7 @@ SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd) : heads
 
 namespace {
 bool g_fast_gemv = std::getenv("TREEMESH_TORCH_GEMV") == nullptr;
+bool g_fast_prefix = true;
 
 // GEMV rows in units of 8 (the kernel's row block); attention in whole heads.
 void split_rows(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
@@ -213,6 +214,30 @@ torch::Tensor attend_over(const torch::Tensor& q, const torch::Tensor& keys, con
   auto attn = torch::softmax(scores.to(torch::kFloat), -1).to(compute);
   return torch::matmul(attn, values.to(compute));
 }
+
+// Many positions over a bf16 cache on the CPU (the prefill: 2048 latents over each other)
+// in blocks of query rows: scores and weighted sums as 2-D bf16 matmuls per head through
+// oneDNN (LibTorch 1.13's CPU bf16 batched matmul is a slow reference loop, and fp32 goes
+// through OpenBLAS at a fraction of the bf16 rate), the softmax in fp32; a block's scores
+// stay in cache. q [1, H, T, h], keys/values [1, H, len, h], blocked [T, len] or undefined.
+// -> [1, H, T, h] bf16. [O(H T len h)]
+torch::Tensor attend_rows_bf16(const torch::Tensor& q, const torch::Tensor& keys, const torch::Tensor& values,
+                               const torch::Tensor& blocked, double scale) {
+  constexpr int64_t kRows = 256;
+  const int64_t H = q.size(1), T = q.size(2);
+  auto out = torch::empty_like(q);
+  auto qs = (q * scale).to(torch::kBFloat16);
+  for (int64_t hh = 0; hh < H; ++hh) {
+    auto kt = keys[0][hh].t(), v = values[0][hh];
+    for (int64_t r = 0; r < T; r += kRows) {
+      const int64_t n = std::min(kRows, T - r);
+      auto scores = torch::mm(qs[0][hh].narrow(0, r, n), kt).to(torch::kFloat);
+      if (blocked.defined()) scores.masked_fill_(blocked.narrow(0, r, n), -std::numeric_limits<float>::infinity());
+      out[0][hh].narrow(0, r, n).copy_(torch::mm(torch::softmax(scores, -1).to(torch::kBFloat16), v));
+    }
+  }
+  return out;
+}
 }  // namespace
 
 // Prefix rows over the prefix, sequence rows over the prefix and causally over the sequence:
@@ -236,6 +261,14 @@ torch::Tensor SelfAttentionImpl::forward_split(const torch::Tensor& x, int64_t P
   return decode_linear(to_out, merge_heads(torch::cat({out_prefix, out_seq}, 2)).to(x.scalar_type()));
 }
 
+void SelfAttentionImpl::write_cache(const torch::Tensor& x, const CacheSlots& at) {
+  auto kv = decode_linears({&to_k, &to_v}, x);
+  auto keys = split_heads(kv[0], heads), values = split_heads(kv[1], heads);
+  KVCache& cache = *at.cache;
+  cache.k[at.layer].narrow(2, at.start, x.size(1)).copy_(keys[0]);
+  cache.v[at.layer].narrow(2, at.start, x.size(1)).copy_(values[0]);
+}
+
 torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
   const int64_t T = x.size(1), B = x.size(0);
   const double scale = 1.0 / std::sqrt(double(head_dim));
@@ -255,6 +288,9 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Te
   }
   if (T == 1 && g_fast_gemv && x.device().is_cpu() && gemv_available_fp32())  // straight over the cache rows
     return decode_linear(to_out, attend_cached_rows(cache, at.layer, qkv[0], seq, lens).to(x.scalar_type()));
+  if (T > 1 && B == 1 && g_fast_prefix && x.device().is_cpu() && K.scalar_type() == torch::kBFloat16)
+    return decode_linear(to_out, merge_heads(attend_rows_bf16(q, sequence_rows(cache, K, 0, lens[0]),
+                                                              sequence_rows(cache, V, 0, lens[0]), blocked, scale)));
   std::vector<torch::Tensor> out;  // one sequence at a time over its own slots
   for (int64_t b = 0; b < B; ++b)
     out.push_back(attend_over(q.narrow(0, b, 1), sequence_rows(cache, K, seq[b], lens[b]),
@@ -292,6 +328,7 @@ FeedForwardLayerImpl::FeedForwardLayerImpl(int64_t dim) {
 torch::Tensor FeedForwardLayerImpl::forward(const torch::Tensor& x) { return fn->forward(norms->forward(x)); }
 
 void set_fast_gemv(bool on) { g_fast_gemv = on; }
+void set_fast_prefix(bool on) { g_fast_prefix = on; }
 bool fast_gemv_enabled() { return g_fast_gemv; }
 
 std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linear*> lins, const torch::Tensor& x) {
@@ -332,8 +369,12 @@ DecoderImpl::DecoderImpl(const ModelConfig& c) {
 }
 
 torch::Tensor DecoderImpl::run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start,
-                                      int64_t split_prefix, const DecodeRows* rows) {
+                                      int64_t split_prefix, const DecodeRows* rows, bool need_output) {
   for (size_t l = 0; l < attn_layers.size(); ++l) {
+    if (!need_output && l + 1 == attn_layers.size()) {  // only the last layer's keys and values are read later
+      attn_layers[l]->attn->write_cache(attn_layers[l]->norms->forward(x), {cache, l, start, rows});
+      return {};
+    }
     x = x + (split_prefix > 0 ? attn_layers[l]->forward_split(x, split_prefix, blocked)
                               : attn_layers[l]->forward(x, blocked, {cache, l, start, rows}));
     x = x + ff_layers[l]->forward(x);
@@ -363,7 +404,8 @@ void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
   if (cache.batch > 1 && P != cache.shared_prefix)
     fail("KV cache prefill: prefix {} is not the {} slots the batch shares", P, cache.shared_prefix);
   cache.prefix_len = P;
-  run_layers(prefix, blocked_mask(0, P, P, prefix.device()), &cache, 0);
+  // every prefix position sees the whole prefix (no mask), and nothing reads the outputs
+  run_layers(prefix, {}, &cache, 0, 0, nullptr, /*need_output=*/false);
   cache.length = P;
 }
 
@@ -445,9 +487,10 @@ torch::Tensor TreeMeshGPTImpl::embed_inputs(const torch::Tensor& kind, const tor
   auto k = kind.to(dev);
   auto eu = pc_encoder->point_embed->forward(dequantize_tensor(u_q.to(dev), bits));  // [B, N, C]
   auto ev = pc_encoder->point_embed->forward(dequantize_tensor(v_q.to(dev), bits));
-  auto edge = fc_edges->forward(torch::cat({eu, ev}, -1)).to(torch::kFloat);
+  // a few positions (decoding) go through the GEMV kernels, row by row the same for any batch
+  auto edge = decode_linear(fc_edges, torch::cat({eu, ev}, -1)).to(torch::kFloat);
   auto sos2_in = torch::cat({eu, sos_emb_2.expand_as(eu)}, -1);
-  auto sos2 = fc_edges_2->forward(sos2_in).to(torch::kFloat);
+  auto sos2 = decode_linear(fc_edges_2, sos2_in).to(torch::kFloat);
   auto sos = sos_emb.to(torch::kFloat).expand_as(edge);
   auto ku = k.unsqueeze(-1);
   auto emb = torch::where(ku == int64_t(InputKind::Sos), sos,

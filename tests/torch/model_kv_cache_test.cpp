@@ -68,6 +68,7 @@ TEST(ModelKvCache, Bf16CacheEqualsFp32CacheForABf16Model) {
   auto prefix = torch::randn({1, cfg.latent_queries, cfg.width}).to(torch::kBFloat16);
   const int64_t N = 24, P = prefix.size(1);
   auto inputs = torch::randn({1, N, cfg.width}).to(torch::kBFloat16);
+  set_fast_prefix(false);  // the prefill's attention in fp32 for both: only the cache's dtype differs
   for (bool fast : {true, false}) {
     test::FastGemvScope scope(fast);
     KVCache c16, c32;
@@ -87,6 +88,43 @@ TEST(ModelKvCache, Bf16CacheEqualsFp32CacheForABf16Model) {
     EXPECT_GT(scale, 0.1);
     EXPECT_LT(worst, 1e-6 * (1 + scale)) << (fast ? "AVX-512 kernel" : "LibTorch fallback");
   }
+  set_fast_prefix(true);
+}
+
+// The prefill's blocked bf16 attention (bf16 scores and weights, fp32 softmax) moves the
+// decoder's outputs less than bf16 weights themselves do: its difference from the fp32
+// attention, on a bf16 model, is below the bf16 model's difference from the fp32 model.
+TEST(ModelKvCache, FastBf16PrefillCostsLessThanBf16Weights) {
+  init_torch_threads();
+  torch::manual_seed(6);
+  auto cfg = model_preset("tiny");
+  cfg.latent_queries = 300;  // more than one 256-row block
+  TreeMeshGPT m32(cfg), m16(cfg);
+  m32->eval(), m16->eval();
+  torch::NoGradGuard ng;
+  for (auto& [k, v] : model_state(*m16)) v.copy_(m32->named_parameters(true).contains(k) ? m32->named_parameters(true)[k] : m32->named_buffers(true)[k]);
+  m16->to_dtype(torch::kBFloat16);
+  auto prefix = torch::randn({1, cfg.latent_queries, cfg.width});
+  const int64_t N = 12, P = prefix.size(1);
+  auto inputs = torch::randn({1, N, cfg.width});
+  auto outputs = [&](TreeMeshGPTImpl& m, bool fast_prefix) {
+    set_fast_prefix(fast_prefix);
+    const auto dt = m.dtype_probe().scalar_type();
+    KVCache c;
+    c.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(dt));
+    m.decoder->prefill(c, prefix.to(dt));
+    std::vector<torch::Tensor> h;
+    for (int64_t s = 0; s < N; ++s) h.push_back(m.decoder->step(c, inputs.narrow(1, s, 1).to(dt), P + s).to(torch::kFloat));
+    set_fast_prefix(true);
+    return torch::cat(h, 1);
+  };
+  auto exact = outputs(*m32, true);  // an fp32 cache: the prefill's fp32 path either way
+  auto bf16_slow = outputs(*m16, false), bf16_fast = outputs(*m16, true);
+  const double dtype_cost = (bf16_slow - exact).abs().mean().item<double>();
+  const double fast_cost = (bf16_fast - bf16_slow).abs().mean().item<double>();
+  EXPECT_GT(fast_cost, 0) << "the fast path did not run";
+  EXPECT_LT(fast_cost, dtype_cost) << "mean |fast - fp32 attention| " << fast_cost << ", mean |bf16 - fp32 model| "
+                                   << dtype_cost;
 }
 
 TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {

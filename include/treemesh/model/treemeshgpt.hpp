@@ -148,6 +148,9 @@ class SelfAttentionImpl : public torch::nn::Module {
   // attend (a later sequence position) and 0 elsewhere -> [B, P + N, D], equal to forward()
   // with the prefix mask. [O(B (P + N) D^2 + B (P^2 + N (P + N)) D)]
   torch::Tensor forward_split(const torch::Tensor& x, int64_t prefix_len, const torch::Tensor& seq_bias);
+  // Only the keys and values of normed x [1, T, D] into the cache slots [at.start, +T) of
+  // sequence 0 (the prefill's last layer, whose outputs nothing reads). [O(T D^2)]
+  void write_cache(const torch::Tensor& x, const CacheSlots& at);
   torch::nn::Linear to_q{nullptr}, to_k{nullptr}, to_v{nullptr}, to_out{nullptr};
   int64_t heads, head_dim;
 };
@@ -235,9 +238,10 @@ class DecoderImpl : public torch::nn::Module {
   // The layers over x [B, T, D] (residuals, then the final norm): the one path of forward,
   // prefill and step. [O(depth B T (D^2 + keys D))]
   // split_prefix > 0: the full forward's split attention, `blocked` the sequence rows'
-  // additive mask (0 / -inf, fp32).
+  // additive mask (0 / -inf, fp32). need_output false: the last layer only writes its keys
+  // and values to the cache, and nothing is returned.
   torch::Tensor run_layers(torch::Tensor x, const torch::Tensor& blocked, KVCache* cache, int64_t start,
-                           int64_t split_prefix = 0, const DecodeRows* rows = nullptr);
+                           int64_t split_prefix = 0, const DecodeRows* rows = nullptr, bool need_output = true);
 };
 TORCH_MODULE(Decoder);
 
@@ -304,6 +308,9 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
 // The GEMV kernels are on unless TREEMESH_TORCH_GEMV is set; this switches them.
 void set_fast_gemv(bool on);
 bool fast_gemv_enabled();
+// The prefill over a bf16 cache on the CPU runs its attention as blocked bf16 matmuls with an
+// fp32 softmax (on by default); off: the fp32 path, which bench decode compares against.
+void set_fast_prefix(bool on);
 
 // Sets at::set_num_threads: `threads` when > 0, else $TREEMESH_THREADS, else every core
 // (LibTorch's own default is 1 here). Call once per process before heavy work. [O(1)]
