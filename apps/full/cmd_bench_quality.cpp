@@ -2,6 +2,7 @@
 // treemesh generations from --pred-dir, or runs `treemesh generate` with --model), evaluates
 // everything, and writes a report folder: report.md, report.json, meshes/, renders/, view/,
 // index.html. Resumable: meshes already in meshes/ are reused.
+#include <algorithm>
 #include <fmt/format.h>
 
 #include <cstdio>
@@ -42,23 +43,32 @@ std::vector<std::string> split_gen_args(const std::string& s) {
 // writes to a temporary name that is renamed on success, so a failed or interrupted
 // generation is never picked up as finished when the run resumes. Its stdout (the summary
 // line) is passed on to our stderr as progress; its stderr passes through. [O(generation)]
-void run_generate(const std::string& self, const std::string& ref, const fs::path& out, const std::string& model,
-                  uint64_t seed, const std::vector<std::string>& extra) {
+// One `treemesh generate` process for outs.size() seeds from `seed` on: several go through
+// `--samples N` (one batched decode, one point cloud), written as OUT_k and renamed. [one process]
+void run_generate(const std::string& self, const std::string& ref, const std::vector<fs::path>& outs,
+                  const std::string& model, uint64_t seed, const std::vector<std::string>& extra) {
+  const fs::path& out = outs.front();
   const fs::path tmp = out.parent_path() / (".tmp-" + out.filename().string());
   std::vector<std::string> argv = {self, "generate", ref, "-o", tmp.string(), "--seed", std::to_string(seed), "-q"};
+  if (outs.size() > 1) argv.insert(argv.end(), {"--samples", std::to_string(outs.size())});
   if (!model.empty()) argv.insert(argv.end(), {"--model", model});  // else generate's default model
   argv.insert(argv.end(), extra.begin(), extra.end());
+  // generate --samples N writes TMP_k.EXT
+  auto written = [&](size_t k) {
+    return outs.size() == 1 ? tmp
+                            : tmp.parent_path() / (tmp.stem().string() + "_" + std::to_string(k) + tmp.extension().string());
+  };
   const CommandResult r = run_command(argv, "", /*capture=*/true);
   std::istringstream lines(r.output);
   for (std::string line; std::getline(lines, line);) std::fprintf(stderr, "  %s\n", line.c_str());
   if (r.status != 0) {
     std::error_code ec;
-    fs::remove(tmp, ec);
+    for (size_t k = 0; k < outs.size(); ++k) fs::remove(written(k), ec);
     std::string cmd;
     for (auto& w : argv) cmd += (cmd.empty() ? "" : " ") + shell_quote(w);
     fail("{}: generation failed with exit status {}: {}", ref, r.status, cmd);
   }
-  fs::rename(tmp, out);
+  for (size_t k = 0; k < outs.size(); ++k) fs::rename(written(k), outs[k]);
 }
 
 struct Args {
@@ -79,7 +89,8 @@ cli::Runner setup_bench_quality(CLI::App& sub) {
   sub.add_option("--model", a->model, "generate with this model (treemesh generate, one process per sample); without --model and --pred-dir: the default model");
   sub.add_option("--gen-args", a->gen_args,
                  "extra options for treemesh generate, split at white space, e.g. \"--max-faces 2000 --paper\"");
-  sub.add_option("--samples", a->samples, "generations per mesh (seeds SEED..SEED+N-1)")
+  sub.add_option("--samples", a->samples,
+                 "generations per mesh (seeds SEED..SEED+N-1, decoded together by generate --samples, 16 at a time)")
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
   sub.add_option("--seed", a->seed, "first seed")->capture_default_str();
@@ -122,13 +133,21 @@ cli::Runner setup_bench_quality(CLI::App& sub) {
       }
       if (generate) {
         // Existing outputs are reused, so an interrupted run resumes.
-        std::vector<NamedMesh> gens;
-        for (int k = 0; k < a->samples; ++k) {
-          fs::path g = out / "meshes" / fmt::format("{}.treemesh.s{}.obj", name, a->seed + k);
-          if (!fs::exists(g)) run_generate(self, a->refs[i], g, a->model, a->seed + k, gen_args);
-          gens.push_back({a->samples == 1 ? std::string("treemesh") : fmt::format("treemesh.s{}", a->seed + k),
-                          read_mesh(g.string()), g.string()});
+        // Several seeds decode together, kMaxBatch per process (generate --samples: one
+        // point cloud, sampled with the batch's first seed).
+        constexpr int kMaxBatch = 16;
+        std::vector<fs::path> paths;
+        for (int k = 0; k < a->samples; ++k)
+          paths.push_back(out / "meshes" / fmt::format("{}.treemesh.s{}.obj", name, a->seed + k));
+        for (int k0 = 0; k0 < a->samples; k0 += kMaxBatch) {
+          const std::vector<fs::path> batch(paths.begin() + k0, paths.begin() + std::min(a->samples, k0 + kMaxBatch));
+          if (!std::all_of(batch.begin(), batch.end(), [](const fs::path& p) { return fs::exists(p); }))
+            run_generate(self, a->refs[i], batch, a->model, a->seed + uint64_t(k0), gen_args);
         }
+        std::vector<NamedMesh> gens;
+        for (int k = 0; k < a->samples; ++k)
+          gens.push_back({a->samples == 1 ? std::string("treemesh") : fmt::format("treemesh.s{}", a->seed + k),
+                          read_mesh(paths[k].string()), paths[k].string()});
         if (a->best_of_n && gens.size() > 1) {
           size_t best = 0;
           double best_cd = 1e300;

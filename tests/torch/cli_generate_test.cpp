@@ -278,3 +278,66 @@ TEST(CliGenerate, VersionPresets) {
   EXPECT_NE(glb.find("\"seed\":\"0\""), std::string::npos) << glb;
   EXPECT_NE(glb.find("\"generator\":\"treemesh generate"), std::string::npos) << glb;
 }
+
+// --samples N writes OUT_k for seeds SEED+k of one point cloud, each the file --seed SEED+k
+// gives for those points alone; --best-of N writes one of them (the closest to the points,
+// named in --json); --trace writes one JSON line per step; wrong uses are one-line errors.
+TEST(CliGenerate, SamplesBestOfAndTrace) {
+  const std::string dir = test::temp_dir();
+  std::string out;
+  ASSERT_EQ(test::run(test::cli() + " generate " + kNut + " -o " + dir + "/p.obj --save-points " + dir + "/pts.ply" +
+                          kTiny + " > /dev/null 2>&1"),
+            0);
+  const std::string cloud = dir + "/pts.ply";
+  ASSERT_EQ(test::run(test::cli() + " generate " + cloud + " -o " + dir + "/s.obj --samples 3 --seed 4" + kTiny +
+                          " --json 2>&1",
+                      &out),
+            0)
+      << out;
+  auto body = [](const std::string& path) {  // the mesh lines, without the provenance header
+    std::ifstream f(path);
+    std::string all, line;
+    while (std::getline(f, line))
+      if (!line.empty() && line[0] != '#') all += line + "\n";
+    return all;
+  };
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(fs::exists(dir + "/s_" + std::to_string(k) + ".obj")) << out;
+    const std::string alone = dir + "/alone" + std::to_string(k) + ".obj";
+    ASSERT_EQ(test::run(test::cli() + " generate " + cloud + " -o " + alone + " --seed " + std::to_string(4 + k) + kTiny),
+              0);
+    EXPECT_EQ(body(dir + "/s_" + std::to_string(k) + ".obj"), body(alone)) << "sample " << k;
+  }
+  EXPECT_FALSE(fs::exists(dir + "/s.obj"));
+  ASSERT_EQ(test::run(test::cli() + " generate " + cloud + " -o " + dir + "/best.obj --best-of 3 --seed 4" + kTiny +
+                          " --json --trace " + dir + "/t.jsonl 2>&1",
+                      &out),
+            0)
+      << out;
+  const nlohmann::json j = last_json_line(out);
+  ASSERT_TRUE(j.contains("sample")) << out;
+  const int best = j["sample"].get<int>();
+  EXPECT_GT(j["chamfer_to_points"].get<double>(), 0);
+  EXPECT_EQ(body(dir + "/best.obj"), body(dir + "/s_" + std::to_string(best) + ".obj"));
+  std::ifstream trace(dir + "/t.jsonl");
+  int lines = 0, of_best = 0;
+  for (std::string line; std::getline(trace, line); ++lines) {
+    const auto t = nlohmann::json::parse(line);
+    ASSERT_TRUE(t.contains("z_top") && t.contains("target") && t.contains("stop_logit")) << line;
+    of_best += t["sample"].get<int>() == best;
+  }
+  EXPECT_EQ(of_best, j["steps"].get<int>());
+  EXPECT_GE(lines, 3 * 3);
+  // usage errors
+  EXPECT_EQ(test::run(test::cli() + " generate " + cloud + " -o " + dir + "/x.obj --samples 2 --best-of 2" + kTiny +
+                          " 2>&1",
+                      &out),
+            2)
+      << out;
+  EXPECT_NE(test::run(test::cli() + " generate " + cloud + " " + kNut + " -o " + dir + "/many --trace " + dir +
+                          "/t2.jsonl" + kTiny + " 2>&1",
+                      &out),
+            0);
+  EXPECT_NE(out.find("--trace"), std::string::npos) << out;
+  EXPECT_NE(test::run(test::cli() + " generate " + cloud + " -o " + dir + "/x.obj --samples 17" + kTiny + " 2>&1", &out), 0);
+}
