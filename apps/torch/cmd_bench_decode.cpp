@@ -11,6 +11,7 @@
 #include "full_commands.hpp"
 #include "model_cli_util.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/model/gemv.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh::cli {
@@ -55,6 +56,25 @@ void measure_bandwidth(torch::Device dev, Bandwidth& bw) {
     a.sum().item<float>();
     bw.read = std::max(bw.read, 4.0 * n / seconds_since(t));
   }
+}
+
+// The GEMV kernel alone streaming a 512 MiB bf16 matrix (1024 inputs per row, the paper
+// model's width) with the run's threads, n inputs at once: weight bytes / s, best of 4. The
+// CPU only (LibTorch does the products elsewhere). [O(size)]
+double measure_gemv(int64_t n) {
+  if (!gemv_available_bf16()) return 0;
+  const int64_t in = 1024, out = 256 * 1024;
+  auto W = torch::randn({out, in}).to(torch::kBFloat16), x = torch::randn({n, in}).to(torch::kBFloat16);
+  auto y = torch::empty({n, out}, W.options());
+  torch::nn::Linear lin(torch::nn::LinearOptions(in, out).bias(false));
+  lin->weight.set_data(W);
+  double best = 0;
+  for (int r = 0; r < 4; ++r) {
+    auto t = Clock::now();
+    auto got = decode_linear(lin, x);
+    best = std::max(best, double(W.numel() * 2) / seconds_since(t));
+  }
+  return best;
 }
 
 // Bytes of the weights one decode step reads: decoder, input embedding, three heads.
@@ -190,6 +210,10 @@ int run_bench(const BenchArgs& a) {
     }
   }
   measure_bandwidth(dev, bw);  // again: the best of before and after the windows
+  if (dev.is_cpu() && fast_gemv_enabled()) {
+    out["gemv_GBps"] = measure_gemv(1) / 1e9;
+    if (N > 1) out["gemv_batch_GBps"] = measure_gemv(N) / 1e9;
+  }
   out["bandwidth_copy_GBps"] = bw.copy / 1e9;
   out["bandwidth_triad_GBps"] = bw.triad / 1e9;
   out["bandwidth_read_GBps"] = bw.read / 1e9;
@@ -216,6 +240,13 @@ int run_bench(const BenchArgs& a) {
                   prefill_fp32_attention_s / std::max(1e-9, prefill_s));
     std::printf("\nmemory bandwidth (best before/after): copy %.1f GB/s, triad %.1f GB/s, read %.1f GB/s; weights "
                 "read per step %.1f MB\n", bw.copy / 1e9, bw.triad / 1e9, bw.read / 1e9, double(weight_bytes) / 1e6);
+    if (out.contains("gemv_GBps")) {
+      std::printf("GEMV kernel alone (512 MiB of bf16 weights): %.1f GB/s = %.0f%% of the best plain read",
+                  out["gemv_GBps"].get<double>(), 100 * out["gemv_GBps"].get<double>() * 1e9 / bw.read);
+      if (out.contains("gemv_batch_GBps"))
+        std::printf("; %lld inputs at once: %.1f GB/s", (long long)N, out["gemv_batch_GBps"].get<double>());
+      std::printf("\n");
+    }
     for (auto& w : out["windows"]) {
       const int64_t n = w["sequences"].get<int64_t>();
       std::printf("step %6lld x%lld: %8.2f tokens/s  %8.2f ms/step  KV %.1f MB/seq  %.1f%% of bandwidth (one sequence's bytes)",

@@ -66,6 +66,8 @@ struct Shared {
   torch::TensorOptions i64 = torch::TensorOptions().dtype(torch::kLong);
   KVCache cache;
   int64_t prefix_len = 0;
+  const std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
 };
 
 // One sample: its tree decoder, vertices and faces so far, random stream and EOS bias. A
@@ -99,7 +101,7 @@ class Sequence {
   Next finish_step(const torch::Tensor& h, Sampled first);
   Next finish_rerun(const torch::Tensor& h);
   // Ends the sample: its faces and counts. [O(faces)]
-  GenerateResult finish(double seconds);
+  GenerateResult finish();
   size_t faces() const { return dec_.faces().size(); }
   size_t stack_size() const { return dec_.stack_size(); }
   int32_t components() const { return components_started_; }
@@ -114,8 +116,9 @@ class Sequence {
   int32_t resample(const torch::Tensor& h, Sampled& s);
   // Accepts the step's target (EOS ends the sample). [O(1)]
   Next accept(const Sampled& s, int32_t target);
-  Next end(std::string reason) {
+  Next end(std::string reason) {  // the sample's time is the run's until it stops
     res_.stop_reason = std::move(reason);
+    res_.seconds = sh_.elapsed();
     running_ = false;
     return Next::End;
   }
@@ -301,11 +304,10 @@ Sequence::Next Sequence::accept(const Sampled& s, int32_t target) {
   return Next::Continue;
 }
 
-GenerateResult Sequence::finish(double seconds) {
+GenerateResult Sequence::finish() {
   if (running_) end("max-steps");
   res_.interrupted = res_.stop_reason == "interrupted";
   res_.mesh.F = dec_.faces();
-  res_.seconds = seconds;
   return std::move(res_);
 }
 
@@ -320,11 +322,10 @@ class Generation {
   // y and x heads over the rows whose z is a vertex class. [O(head weights + A Q log k)]
   std::vector<Sampled> draw_batch(const std::vector<Sequence*>& batch, const torch::Tensor& h);
   void report(int64_t steps) const;
-  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+  double elapsed() const { return sh_.elapsed(); }
 
   Shared sh_;
   std::vector<Sequence> seqs_;
-  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   int64_t tokens_ = 0;
 };
 
@@ -430,7 +431,7 @@ std::vector<GenerateResult> Generation::run() {
   }
   if (sh_.opt.progress) report(step);
   std::vector<GenerateResult> out;
-  for (Sequence& s : seqs_) out.push_back(s.finish(elapsed()));
+  for (Sequence& s : seqs_) out.push_back(s.finish());
   return out;
 }
 
