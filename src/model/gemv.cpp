@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <vector>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -384,6 +385,43 @@ __attribute__((target("avx512f"))) void attend_heads(void* ctx, int64_t begin, i
     }
 }
 
+struct SoftmaxJob {
+  const uint16_t* in;
+  uint16_t* out;
+  int64_t len;
+};
+
+// Rows [begin, end): max, e^(x - max) (16 lanes at a time, the scalar exp for the tail), sum,
+// then each value times 1 / sum rounded to bf16. Two passes over a row that stays in L1/L2.
+__attribute__((target("avx512f"))) void softmax_bf16_rows(void* ctx, int64_t begin, int64_t end) {
+  auto& j = *static_cast<SoftmaxJob*>(ctx);
+  const int64_t len = j.len, vec = len / 16 * 16;
+  std::vector<float> e(static_cast<size_t>(len));
+  for (int64_t r = begin; r < end; ++r) {
+    const uint16_t* x = j.in + r * len;
+    uint16_t* y = j.out + r * len;
+    __m512 mv = _mm512_set1_ps(-INFINITY);
+    for (int64_t t = 0; t < vec; t += 16) mv = _mm512_max_ps(mv, Bf16Rows::load(x + t));
+    float m = _mm512_reduce_max_ps(mv);
+    for (int64_t t = vec; t < len; ++t) m = std::max(m, bf16_to_float(x[t]));
+    if (m == -INFINITY) m = 0;  // a fully masked row: zeros, no NaN
+    mv = _mm512_set1_ps(m);
+    __m512 sum = _mm512_setzero_ps();
+    const __m512 minus_inf = _mm512_set1_ps(-INFINITY);
+    for (int64_t t = 0; t < vec; t += 16) {
+      const __m512 in = Bf16Rows::load(x + t);  // masked (-inf) entries weigh exactly 0
+      const __m512 v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(in, minus_inf, _CMP_NEQ_OQ),
+                                           exp_nonpositive(_mm512_sub_ps(in, mv)));
+      _mm512_storeu_ps(e.data() + t, v);
+      sum = _mm512_add_ps(sum, v);
+    }
+    double total = _mm512_reduce_add_ps(sum);
+    for (int64_t t = vec; t < len; ++t) total += (e[t] = std::exp(bf16_to_float(x[t]) - m));
+    const float inv = total > 0 ? float(1.0 / total) : 0.f;
+    for (int64_t t = 0; t < len; ++t) y[t] = float_to_bf16(e[t] * inv);
+  }
+}
+
 // Rows of several matrices with the same input, numbered one after another: a body call on
 // [begin, end) runs each part's row kernel on its share, so one parallel region covers all.
 struct PartsJob {
@@ -437,6 +475,22 @@ void attend_cached(const AttendCache& c, const int64_t* rows, const int64_t* len
     AttendJob<F32Rows> j{static_cast<const float*>(c.K), static_cast<const float*>(c.V), c.slots, c.prefix,
                          c.tail_stride, rows, lens, n, q, out, scratch, heads, len_stride, width, scale};
     split(heads, &j, attend_kernel<F32Rows>(width));
+  }
+}
+
+void softmax_rows_bf16(const uint16_t* in, uint16_t* out, int64_t rows, int64_t len, RowSplitter split) {
+  SoftmaxJob j{in, out, len};
+  if (gemv_available_fp32()) return split(rows, &j, softmax_bf16_rows);
+  for (int64_t r = 0; r < rows; ++r) {  // the same arithmetic, one value at a time
+    const uint16_t* x = in + r * len;
+    float m = -INFINITY;
+    for (int64_t t = 0; t < len; ++t) m = std::max(m, bf16_to_float(x[t]));
+    if (m == -INFINITY) m = 0;
+    double total = 0;
+    std::vector<float> e(static_cast<size_t>(len));
+    for (int64_t t = 0; t < len; ++t) total += (e[t] = std::exp(bf16_to_float(x[t]) - m));
+    const float inv = total > 0 ? float(1.0 / total) : 0.f;
+    for (int64_t t = 0; t < len; ++t) out[r * len + t] = float_to_bf16(e[t] * inv);
   }
 }
 

@@ -218,8 +218,8 @@ torch::Tensor attend_over(const torch::Tensor& q, const torch::Tensor& keys, con
 // Many positions over a bf16 cache on the CPU (the prefill: 2048 latents over each other)
 // in blocks of query rows: scores and weighted sums as 2-D bf16 matmuls per head through
 // oneDNN (LibTorch 1.13's CPU bf16 batched matmul is a slow reference loop, and fp32 goes
-// through OpenBLAS at a fraction of the bf16 rate), the softmax in fp32; a block's scores
-// stay in cache. q [1, H, T, h], keys/values [1, H, len, h], blocked [T, len] or undefined.
+// through OpenBLAS at a fraction of the bf16 rate), the softmax in fp32 in one pass
+// (softmax_rows_bf16); a block's scores stay in cache. q [1, H, T, h], keys/values [1, H, len, h], blocked [T, len] or undefined.
 // -> [1, H, T, h] bf16. [O(H T len h)]
 torch::Tensor attend_rows_bf16(const torch::Tensor& q, const torch::Tensor& keys, const torch::Tensor& values,
                                const torch::Tensor& blocked, double scale) {
@@ -231,9 +231,11 @@ torch::Tensor attend_rows_bf16(const torch::Tensor& q, const torch::Tensor& keys
     auto kt = keys[0][hh].t(), v = values[0][hh];
     for (int64_t r = 0; r < T; r += kRows) {
       const int64_t n = std::min(kRows, T - r);
-      auto scores = torch::mm(qs[0][hh].narrow(0, r, n), kt).to(torch::kFloat);
+      auto scores = torch::mm(qs[0][hh].narrow(0, r, n), kt).contiguous();  // [n, len] bf16
       if (blocked.defined()) scores.masked_fill_(blocked.narrow(0, r, n), -std::numeric_limits<float>::infinity());
-      out[0][hh].narrow(0, r, n).copy_(torch::mm(torch::softmax(scores, -1).to(torch::kBFloat16), v));
+      auto* p = reinterpret_cast<uint16_t*>(scores.data_ptr());
+      softmax_rows_bf16(p, p, n, scores.size(1), split_heads_evenly);
+      out[0][hh].narrow(0, r, n).copy_(torch::mm(scores, v));
     }
   }
   return out;

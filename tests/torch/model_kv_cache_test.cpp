@@ -125,6 +125,14 @@ TEST(ModelKvCache, FastBf16PrefillCostsLessThanBf16Weights) {
   EXPECT_GT(fast_cost, 0) << "the fast path did not run";
   EXPECT_LT(fast_cost, dtype_cost) << "mean |fast - fp32 attention| " << fast_cost << ", mean |bf16 - fp32 model| "
                                    << dtype_cost;
+  // several positions in one step take the same blocked path with the causal mask: the same
+  // outputs as one position at a time, to the same bound
+  KVCache c;
+  c.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(torch::kBFloat16));
+  m16->decoder->prefill(c, prefix.to(torch::kBFloat16));
+  auto at_once = m16->decoder->step(c, inputs.to(torch::kBFloat16), P).to(torch::kFloat);
+  EXPECT_LT((at_once - bf16_fast).abs().mean().item<double>(), dtype_cost);
+  EXPECT_TRUE(at_once.isfinite().all().item<bool>());
 }
 
 TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {

@@ -63,6 +63,11 @@ struct AttendCache {
 void attend_cached(const AttendCache& cache, const int64_t* rows, const int64_t* lens, int64_t n, const float* q,
                    float* out, float* scratch, int64_t heads, int64_t len_stride, int64_t width, float scale,
                    RowSplitter split);
+// Softmax of each row of a bf16 matrix (uint16 bit patterns) [rows, len] in fp32 (max, the
+// 16-lane exp, sum), written back rounded to bf16: the prefill's attention weights in one pass
+// instead of LibTorch's widen / softmax / narrow. -inf entries get 0; a row of -inf gets zeros.
+// in and out may be the same. Rows split over the threads. [O(rows * len)]
+void softmax_rows_bf16(const uint16_t* in, uint16_t* out, int64_t rows, int64_t len, RowSplitter split);
 // One query over a plain cache, K, V: [heads, capacity, width] (rows [0, len) used); q, out:
 // [heads * width]; scratch: [heads * len]. [O(heads * len * width)]
 void attend_one_fp32(const float* K, const float* V, const float* q, float* out, float* scratch, int64_t heads,
