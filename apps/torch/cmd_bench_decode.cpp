@@ -24,7 +24,7 @@ struct BenchArgs {
   std::string preset = "paper-7bit";
   int64_t prefix = 2048, window = 16;
   std::string at = "100,10000";
-  bool bf16 = false, json = false, torch_gemv = false;
+  bool bf16 = false, json = false, torch_gemv = false, int8 = false;
   int64_t batch = 1;  // > 1: also time that many sequences decoded together
   std::string device = "cpu";
   int threads = 0;
@@ -118,6 +118,7 @@ int run_bench(const BenchArgs& a) {
   const int64_t P = a.prefix, Q = cfg.num_classes();
   const int64_t last = *std::max_element(starts.begin(), starts.end()) + a.window;
   const int64_t N = std::max<int64_t>(1, a.batch);
+  if (a.int8 && (!a.bf16 || !dev.is_cpu())) usage_fail("--int8: needs --bf16 on the CPU (int8 decode weights widen to bf16)");
   KVCache cache;
   cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + last, torch::TensorOptions().dtype(dtype).device(dev), N, P);
   // The prefix: the point encoder over the model's input points, then the prefill through the
@@ -163,6 +164,8 @@ int run_bench(const BenchArgs& a) {
   if (compare_prefill) out["prefill_fp32_attention_seconds"] = prefill_fp32_attention_s;
   out["prefix_seconds"] = encoder_s + prefill_s;
   out["windows"] = nlohmann::json::array();
+  // The windows once with the model's weights, then (--int8) again with int8 decode weights.
+  auto time_windows = [&](const std::string& weights) {
   for (int64_t s0 : starts) {
     // one full token step: input embedding, decoder step, z, y and x heads; the time of each
     // part is summed into parts[] (item() forces completion on every device). `n` sequences
@@ -197,6 +200,7 @@ int run_bench(const BenchArgs& a) {
       const int64_t kv = cache.bytes_read_at(P + s0 + a.window / 2);
       nlohmann::ordered_json w;
       w["step"] = s0;
+      w["weights"] = weights;
       w["sequences"] = n;
       w["tokens_per_second"] = double(n) / sec;
       w["ms_per_step"] = sec * 1e3;
@@ -208,6 +212,14 @@ int run_bench(const BenchArgs& a) {
       w["ms_heads"] = parts[2] * 1e3 / double(a.window);
       out["windows"].push_back(w);
     }
+  }
+  };
+  time_windows(a.bf16 ? "bf16" : "fp32");
+  int64_t int8_bytes = 0;
+  if (a.int8) {
+    int8_bytes = quantize_for_decoding(*m);
+    out["int8_weight_bytes"] = int8_bytes;
+    time_windows("int8");
   }
   measure_bandwidth(dev, bw);  // again: the best of before and after the windows
   if (dev.is_cpu() && fast_gemv_enabled()) {
@@ -224,10 +236,13 @@ int run_bench(const BenchArgs& a) {
   }
   // each batched window against the single-sequence window at the same step
   for (auto& w : out["windows"])
-    if (w["sequences"].get<int64_t>() > 1)
-      for (auto& one : out["windows"])
-        if (one["sequences"].get<int64_t>() == 1 && one["step"] == w["step"])
-          w["time_vs_one_sequence"] = w["ms_per_step"].get<double>() / one["ms_per_step"].get<double>();
+    for (auto& other : out["windows"]) {
+      if (other["step"] != w["step"]) continue;
+      if (w["sequences"].get<int64_t>() > 1 && other["sequences"].get<int64_t>() == 1 && other["weights"] == w["weights"])
+        w["time_vs_one_sequence"] = w["ms_per_step"].get<double>() / other["ms_per_step"].get<double>();
+      if (w["weights"] == "int8" && other["weights"] == "bf16" && other["sequences"] == w["sequences"])
+        w["speedup_vs_bf16"] = other["ms_per_step"].get<double>() / w["ms_per_step"].get<double>();
+    }
   if (a.json) {
     std::printf("%s\n", out.dump(2).c_str());
   } else {
@@ -249,17 +264,20 @@ int run_bench(const BenchArgs& a) {
     }
     for (auto& w : out["windows"]) {
       const int64_t n = w["sequences"].get<int64_t>();
-      std::printf("step %6lld x%lld: %8.2f tokens/s  %8.2f ms/step  KV %.1f MB/seq  %.1f%% of bandwidth (one sequence's bytes)",
-                  (long long)w["step"].get<int64_t>(), (long long)n, w["tokens_per_second"].get<double>(),
+      std::printf("step %6lld x%lld %s: %8.2f tokens/s  %8.2f ms/step  KV %.1f MB/seq  %.1f%% of bandwidth (one sequence's bytes)",
+                  (long long)w["step"].get<int64_t>(), (long long)n, w["weights"].get<std::string>().c_str(),
+                  w["tokens_per_second"].get<double>(),
                   w["ms_per_step"].get<double>(), double(w["kv_bytes_read"].get<int64_t>()) / 1e6,
                   100 * w["bandwidth_fraction"].get<double>());
       if (w.contains("time_vs_one_sequence"))
         std::printf("  = %.2fx the time of one sequence", w["time_vs_one_sequence"].get<double>());
+      if (w.contains("speedup_vs_bf16")) std::printf("  %.2fx bf16's tokens/s", w["speedup_vs_bf16"].get<double>());
       std::printf("\n");
     }
     for (auto& w : out["windows"])
-      std::printf("step %6lld x%lld: embed %.2f ms, decoder %.2f ms, heads %.2f ms\n", (long long)w["step"].get<int64_t>(),
-                  (long long)w["sequences"].get<int64_t>(), w["ms_embed"].get<double>(), w["ms_decoder"].get<double>(),
+      std::printf("step %6lld x%lld %s: embed %.2f ms, decoder %.2f ms, heads %.2f ms\n",
+                  (long long)w["step"].get<int64_t>(), (long long)w["sequences"].get<int64_t>(),
+                  w["weights"].get<std::string>().c_str(), w["ms_embed"].get<double>(), w["ms_decoder"].get<double>(),
                   w["ms_heads"].get<double>());
   }
   return 0;
@@ -276,6 +294,8 @@ const bool registered = add_command(
   sub.add_flag("--bf16", a->bf16, "bf16 weights and KV cache");
   sub.add_flag("--json", a->json, "print JSON");
   sub.add_flag("--torch-gemv", a->torch_gemv, "use torch::linear for the decode GEMVs (comparison)");
+  sub.add_flag("--int8", a->int8,
+               "then time the same windows again with int8 decode weights (generate --dtype int8); needs --bf16");
   sub.add_option("--batch", a->batch,
                  "also time N sequences decoding together (generate --samples N), beside one")
       ->check(CLI::Range(int64_t{1}, kDecodeBatchRows));

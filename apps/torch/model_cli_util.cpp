@@ -1,6 +1,8 @@
 // Shared model CLI helpers.
 #include "model_cli_util.hpp"
 
+#include "treemesh/model/treemeshgpt.hpp"
+
 #include <cstdio>
 #include <string>
 
@@ -23,8 +25,10 @@ void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& default_d
                  "weights: a .pt (reference) or .tmw file, 7bit / 9bit (the published checkpoints in "
                  "$TREEMESH_MODEL_DIR), or random:PRESET[:SEED]; default: $TREEMESH_MODEL, else the bundled model");
   sub.add_option("--device", a.device, "cpu or cuda[:N]")->capture_default_str();
-  sub.add_option("--dtype", a.dtype, "weights dtype for inference: bf16 or fp32")
-      ->check(CLI::IsMember({"bf16", "fp32"}))
+  sub.add_option("--dtype", a.dtype,
+                 "weights dtype for inference: bf16, fp32, or int8 (bf16 with int8 decode weights, one scale per "
+                 "row: half the bytes a decode step reads; CPU with AVX512-BF16)")
+      ->check(CLI::IsMember({"bf16", "fp32", "int8"}))
       ->capture_default_str();
   add_threads_option(sub, a.threads);
 }
@@ -33,11 +37,13 @@ LoadedModel load_cli_model(const ModelArgs& a, bool quiet, std::string* chosen) 
   init_torch_threads(a.threads);
   LoadOptions o;
   o.device = parse_device(a.device);
-  o.dtype = a.dtype == "bf16" ? torch::kBFloat16 : torch::kFloat;
+  o.dtype = a.dtype == "fp32" ? torch::kFloat : torch::kBFloat16;
   ModelChoice choice = resolve_model(a.model);
   if (!quiet) std::fprintf(stderr, "model: %s (%s)\n", choice.path.c_str(), choice.source.c_str());
   if (chosen) *chosen = choice.path;
-  return load_model_spec(choice.path, o);
+  LoadedModel loaded = load_model_spec(choice.path, o);
+  if (a.dtype == "int8") quantize_for_decoding(*loaded.model);
+  return loaded;
 }
 
 }  // namespace treemesh::cli

@@ -422,6 +422,102 @@ __attribute__((target("avx512f"))) void softmax_bf16_rows(void* ctx, int64_t beg
   }
 }
 
+struct Int8Job {
+  const int8_t* W;
+  const float* scale;
+  const uint16_t *x, *b;
+  uint16_t* y;
+  int64_t in, n, out;
+};
+
+// 32 int8 weights as 32 bf16 values (exact: |w| <= 127 has 7 significant bits).
+__attribute__((target("avx512f,avx512bf16"))) inline __m512bh int8_to_bf16(const int8_t* w) {
+  const __m512 lo = _mm512_cvtepi32_ps(_mm512_cvtepi8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w))));
+  const __m512 hi = _mm512_cvtepi32_ps(_mm512_cvtepi8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w + 16))));
+  return _mm512_cvtne2ps_pbh(hi, lo);
+}
+
+// The int8 counterpart of bf16_block: each weight row widened to bf16 in registers once for
+// all NB inputs, dpbf16ps into fp32, times the row's scale, plus the bias, rounded once.
+template <int R, int NB>
+__attribute__((target("avx512f,avx512bf16"))) inline void int8_block(const Int8Job& j, int64_t r, int64_t b0,
+                                                                     int64_t vec) {
+  const int64_t in = j.in;
+  const int8_t* w0 = j.W + r * in;
+  const uint16_t* x0 = j.x + b0 * in;
+  __m512 acc[R][NB];
+#pragma GCC unroll 16
+  for (int k = 0; k < R; ++k)
+#pragma GCC unroll 16
+    for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_setzero_ps();
+  for (int64_t i = 0; i < vec; i += 32) {
+    __m512bh xv[NB];
+#pragma GCC unroll 16
+    for (int b = 0; b < NB; ++b) xv[b] = (__m512bh)_mm512_loadu_si512(x0 + b * in + i);
+#pragma GCC unroll 16
+    for (int k = 0; k < R; ++k) {
+      _mm_prefetch(reinterpret_cast<const char*>(w0 + k * in + i + 512), _MM_HINT_T0);
+      const __m512bh wv = int8_to_bf16(w0 + k * in + i);
+#pragma GCC unroll 16
+      for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_dpbf16_ps(acc[k][b], wv, xv[b]);
+    }
+  }
+#pragma GCC unroll 16
+  for (int k = 0; k < R; ++k)
+#pragma GCC unroll 16
+    for (int b = 0; b < NB; ++b) {
+      float s = _mm512_reduce_add_ps(acc[k][b]);
+      for (int64_t i = vec; i < in; ++i) s += float(w0[k * in + i]) * bf16_to_float(x0[b * in + i]);
+      s *= j.scale[r + k];
+      if (j.b) s += bf16_to_float(j.b[r + k]);
+      j.y[(b0 + b) * j.out + r + k] = float_to_bf16(s);
+    }
+}
+
+template <int NB>
+__attribute__((target("avx512f,avx512bf16"))) void int8_rows_group(const Int8Job& j, int64_t begin, int64_t end,
+                                                                   int64_t b0, int64_t vec) {
+  int64_t r = begin;
+  for (; r + 4 <= end; r += 4) int8_block<4, NB>(j, r, b0, vec);
+  for (; r < end; ++r) int8_block<1, NB>(j, r, b0, vec);
+}
+
+__attribute__((target("avx512f,avx512bf16"))) void int8_rows(void* ctx, int64_t begin, int64_t end) {
+  auto& j = *static_cast<Int8Job*>(ctx);
+  const int64_t vec = j.in / 32 * 32;
+  constexpr int64_t kBlock = 64;
+  for (int64_t r = begin; r < end; r += kBlock) {
+    const int64_t e = std::min(end, r + kBlock);
+    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
+      switch (std::min<int64_t>(4, j.n - b0)) {
+        case 1: int8_rows_group<1>(j, r, e, b0, vec); break;
+        case 2: int8_rows_group<2>(j, r, e, b0, vec); break;
+        case 3: int8_rows_group<3>(j, r, e, b0, vec); break;
+        default: int8_rows_group<4>(j, r, e, b0, vec); break;
+      }
+    }
+  }
+}
+
+struct Int8PartsJob {
+  const GemvInt8Part* parts;
+  int count;
+  const uint16_t* x;
+  int64_t in, n;
+};
+
+void int8_parts_rows(void* ctx, int64_t begin, int64_t end) {
+  auto& j = *static_cast<Int8PartsJob*>(ctx);
+  int64_t offset = 0;
+  for (int i = 0; i < j.count && offset < end; offset += j.parts[i].out, ++i) {
+    const GemvInt8Part& p = j.parts[i];
+    const int64_t b = std::max(begin, offset), e = std::min(end, offset + p.out);
+    if (b >= e) continue;
+    Int8Job g{p.W, p.scale, j.x, static_cast<const uint16_t*>(p.b), static_cast<uint16_t*>(p.y), j.in, j.n, p.out};
+    int8_rows(&g, b - offset, e - offset);
+  }
+}
+
 // Rows of several matrices with the same input, numbered one after another: a body call on
 // [begin, end) runs each part's row kernel on its share, so one parallel region covers all.
 struct PartsJob {
@@ -537,6 +633,41 @@ void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, boo
   for (int i = 0; i < count; ++i) rows += parts[i].out;
   PartsJob j{parts, count, x, in, n, bf16};
   split(rows, &j, parts_rows);
+}
+
+void gemv_int8_reference(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, int64_t n) {
+  for (int p = 0; p < count; ++p) {
+    const GemvInt8Part& g = parts[p];
+    for (int64_t b = 0; b < n; ++b)
+      for (int64_t r = 0; r < g.out; ++r) {
+        float s = 0.f;
+        for (int64_t i = 0; i < in; ++i) s += float(g.W[r * in + i]) * bf16_to_float(x[b * in + i]);
+        s *= g.scale[r];
+        if (g.b) s += bf16_to_float(static_cast<const uint16_t*>(g.b)[r]);
+        static_cast<uint16_t*>(g.y)[b * g.out + r] = float_to_bf16(s);
+      }
+  }
+}
+
+void gemv_int8_parts(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, RowSplitter split,
+                     int64_t n) {
+  if (!gemv_available_bf16()) return gemv_int8_reference(parts, count, x, in, n);
+  int64_t rows = 0;
+  for (int i = 0; i < count; ++i) rows += parts[i].out;
+  Int8PartsJob j{parts, count, x, in, n};
+  split(rows, &j, int8_parts_rows);
+}
+
+void quantize_rows_int8(const uint16_t* W, int64_t out, int64_t in, int8_t* Wq, float* scale) {
+  for (int64_t r = 0; r < out; ++r) {
+    const uint16_t* w = W + r * in;
+    float amax = 0;
+    for (int64_t i = 0; i < in; ++i) amax = std::max(amax, std::abs(bf16_to_float(w[i])));
+    const float s = amax > 0 ? amax / 127.f : 1.f;
+    scale[r] = s;
+    for (int64_t i = 0; i < in; ++i)
+      Wq[r * in + i] = int8_t(std::clamp(std::nearbyint(bf16_to_float(w[i]) / s), -127.f, 127.f));
+  }
 }
 
 void split_rows_openmp(int64_t rows, int threads, int64_t align, void* ctx, RowBody body) {

@@ -2,7 +2,11 @@
 // path for the full forward (prefix mask), the KV-cache prefill and a decoding step.
 #include "treemesh/model/treemeshgpt.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <mutex>
+#include <shared_mutex>
+#include <unordered_map>
 #include <cstdlib>
 #include <thread>
 #include <limits>
@@ -135,6 +139,22 @@ SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd) : heads
 namespace {
 bool g_fast_gemv = std::getenv("TREEMESH_TORCH_GEMV") == nullptr;
 bool g_fast_prefix = true;
+
+// Int8 copies of the decode linears' weights (quantize_for_decoding), looked up by the
+// weight tensor. The weak reference keeps a freed weight's address from being reused while
+// its entry exists, so an entry can never apply to another model's tensor. [O(1) lookups]
+struct Int8Weights {
+  c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl> weight;
+  torch::Tensor Wq, scale;  // int8 [out, in], float [out]
+};
+std::shared_mutex g_int8_mutex;
+std::unordered_map<const c10::TensorImpl*, Int8Weights> g_int8;
+
+const Int8Weights* int8_weights_of(const torch::Tensor& W) {
+  std::shared_lock lock(g_int8_mutex);
+  auto it = g_int8.find(W.unsafeGetTensorImpl());
+  return it != g_int8.end() && !it->second.weight.expired() ? &it->second : nullptr;
+}
 
 // GEMV rows in units of 8 (the kernel's row block); attention in whole heads.
 void split_rows(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
@@ -341,6 +361,23 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
     for (auto* l : lins) out.push_back((*l)->forward(x));
     return out;
   }
+  std::vector<const Int8Weights*> q8;
+  for (auto* l : lins) q8.push_back(x.scalar_type() == torch::kBFloat16 ? int8_weights_of((*l)->weight) : nullptr);
+  if (std::all_of(q8.begin(), q8.end(), [](const Int8Weights* q) { return q != nullptr; })) {
+    std::vector<GemvInt8Part> parts;
+    for (size_t i = 0; i < q8.size(); ++i) {
+      auto& lin = *lins.begin()[i];
+      const bool has_bias = lin->bias.defined() && lin->bias.numel() > 0;
+      auto shape = x.sizes().vec();
+      shape.back() = lin->weight.size(0);
+      out.push_back(torch::empty(shape, x.options()));
+      parts.push_back({q8[i]->Wq.data_ptr<int8_t>(), q8[i]->scale.data_ptr<float>(),
+                       has_bias ? lin->bias.data_ptr() : nullptr, out.back().data_ptr(), lin->weight.size(0)});
+    }
+    gemv_int8_parts(parts.data(), int(parts.size()), reinterpret_cast<const uint16_t*>(x.data_ptr()), x.size(-1),
+                    split_rows, x.numel() / x.size(-1));
+    return out;
+  }
   std::vector<GemvPart> parts;
   for (auto* l : lins) {
     const auto& W = (*l)->weight;
@@ -542,6 +579,38 @@ std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& 
   for (auto& p : m.named_parameters(true)) out.emplace_back(p.key(), p.value());
   for (auto& b : m.named_buffers(true)) out.emplace_back(b.key(), b.value());
   return out;
+}
+
+int64_t quantize_for_decoding(TreeMeshGPTImpl& m) {
+  if (m.dtype_probe().scalar_type() != torch::kBFloat16 || !m.dtype_probe().device().is_cpu())
+    fail("int8 decoding: the model must be bf16 on the CPU");
+  if (!gemv_available_bf16()) fail("int8 decoding: this CPU has no AVX512-BF16 (the int8 kernel widens to bf16)");
+  torch::NoGradGuard ng;
+  std::vector<torch::nn::Linear> lins = {m.fc_edges, m.fc_edges_2};
+  for (auto* seq : {&m.head_coord1, &m.head_coord2, &m.head_coord3})
+    for (auto& child : (*seq)->children())
+      if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(child)) lins.emplace_back(impl);
+  for (auto& mod : m.decoder->modules(false))
+    if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(mod)) lins.emplace_back(impl);
+  int64_t bytes = 0;
+  std::unique_lock lock(g_int8_mutex);
+  for (auto it = g_int8.begin(); it != g_int8.end();) it = it->second.weight.expired() ? g_int8.erase(it) : std::next(it);
+  for (auto& lin : lins) {
+    auto& W = lin->weight;
+    if (g_int8.count(W.unsafeGetTensorImpl())) continue;  // done already
+    const int64_t out = W.size(0), in = W.size(1);
+    auto Wc = W.contiguous();
+    auto Wq = torch::empty({out, in}, torch::kInt8), scale = torch::empty({out}, torch::kFloat);
+    quantize_rows_int8(reinterpret_cast<const uint16_t*>(Wc.data_ptr()), out, in, Wq.data_ptr<int8_t>(),
+                       scale.data_ptr<float>());
+    // every other path (the prefill's GEMMs, scoring) runs the same quantized weights
+    W.copy_((Wq.to(torch::kFloat) * scale.unsqueeze(1)).to(torch::kBFloat16));
+    g_int8.emplace(W.unsafeGetTensorImpl(),
+                   Int8Weights{c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl>(W.getIntrusivePtr()),
+                               Wq, scale});
+    bytes += out * in + out * 4;
+  }
+  return bytes;
 }
 
 void init_torch_threads(int threads) {

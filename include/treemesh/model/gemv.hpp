@@ -38,6 +38,27 @@ void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, boo
 // the sum once to bf16 (nearest even). [O(n * rows * in)]
 void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, int64_t n = 1);
 
+// Int8 weights for CPU decoding of a bf16 model (per output row, as llama.cpp's Q8_0 per
+// block): W[r][i] ~ scale[r] * Wq[r][i], Wq in -127..127. The kernel widens each weight to
+// bf16 in registers (exact) and runs the bf16 kernel's dpbf16ps into fp32, then multiplies
+// the row's sum by its scale, adds the bias, rounds to bf16: half the bytes of bf16 weights.
+// x, b, y: bf16 bit patterns; n inputs as gemv_parts (bit for bit the same as alone).
+struct GemvInt8Part {
+  const int8_t* W;     // [out, in]
+  const float* scale;  // [out]
+  const void* b;       // bf16 [out] or null
+  void* y;             // bf16 [n, out]
+  int64_t out;
+};
+void gemv_int8_parts(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, RowSplitter split,
+                     int64_t n = 1);
+// The scalar definition: y = bf16(sum over i in order of Wq[r][i] x[i] (fp32) * scale[r] + b[r]).
+// [O(n * rows * in)]
+void gemv_int8_reference(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, int64_t n = 1);
+// Symmetric per-row quantization of bf16 W [out, in]: scale = max |W[r]| / 127, Wq = round(W /
+// scale) (nearest even). [O(out * in)]
+void quantize_rows_int8(const uint16_t* W, int64_t out, int64_t in, int8_t* Wq, float* scale);
+
 // A RowSplitter body over [0, rows) run as one contiguous range per thread, ranges made of
 // whole `align`-row units, in one OpenMP parallel region (LibTorch's at::parallel_for costs
 // about a third of the GEMV bandwidth here); serial without OpenMP, inside a parallel region

@@ -312,6 +312,13 @@ bool fast_gemv_enabled();
 // fp32 softmax (on by default); off: the fp32 path, which bench decode compares against.
 void set_fast_prefix(bool on);
 
+// Int8 decoding (`--dtype int8`): every linear a decode step runs (the decoder's, the input
+// embedding's, the heads') gets int8 weights with one scale per output row (gemv.hpp); the
+// bf16 weights are replaced by their dequantized values, so the prefill and scoring run the
+// same numbers. Decode steps then read half the weight bytes. The model must be bf16 on the
+// CPU. Returns the int8 bytes held. [O(weights)]
+int64_t quantize_for_decoding(TreeMeshGPTImpl& model);
+
 // Sets at::set_num_threads: `threads` when > 0, else $TREEMESH_THREADS, else every core
 // (LibTorch's own default is 1 here). Call once per process before heavy work. [O(1)]
 void init_torch_threads(int threads = 0);
