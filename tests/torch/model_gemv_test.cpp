@@ -217,6 +217,49 @@ TEST(ModelGemv, BatchedRowsEqualEachInputAloneBitForBit) {
         }
 }
 
+// Int8 weights: the kernel against its scalar definition (the same sums in another order: a
+// bf16 step apart at most), a batch bit for bit each input alone, and the quantization's
+// round trip within half a step of each row's scale.
+TEST(ModelGemv, Int8KernelMatchesItsDefinitionAndBatches) {
+  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX512-BF16 on this CPU: the int8 kernel cannot run";
+  std::mt19937 gen(33);
+  std::normal_distribution<float> normal(0.f, 1.f);
+  for (int64_t in : {31, 64, 1000})
+    for (int64_t out : {3, 17, 130})
+      for (int64_t n : {1, 4, 6}) {
+        std::vector<uint16_t> W(static_cast<size_t>(out * in)), x(static_cast<size_t>(n * in)), b(static_cast<size_t>(out));
+        for (auto& v : W) v = to_bf16(normal(gen));
+        for (auto& v : x) v = to_bf16(normal(gen));
+        for (auto& v : b) v = to_bf16(normal(gen));
+        std::vector<int8_t> Wq(W.size());
+        std::vector<float> scale(static_cast<size_t>(out));
+        quantize_rows_int8(W.data(), out, in, Wq.data(), scale.data());
+        for (int64_t r = 0; r < out; ++r)
+          for (int64_t i = 0; i < in; ++i)
+            ASSERT_LE(std::abs(from_bf16(W[r * in + i]) - scale[r] * Wq[r * in + i]), 0.5f * scale[r] * 1.0001f);
+        std::vector<uint16_t> got(static_cast<size_t>(n * out)), want(static_cast<size_t>(n * out)), alone(static_cast<size_t>(n * out));
+        GemvInt8Part part{Wq.data(), scale.data(), b.data(), got.data(), out};
+        gemv_int8_parts(&part, 1, x.data(), in, split_two_threads, n);
+        GemvInt8Part ref{Wq.data(), scale.data(), b.data(), want.data(), out};
+        gemv_int8_reference(&ref, 1, x.data(), in, n);
+        for (int64_t k = 0; k < n; ++k) {
+          GemvInt8Part one{Wq.data(), scale.data(), b.data(), alone.data() + k * out, out};
+          gemv_int8_parts(&one, 1, x.data() + k * in, in, split_ragged);
+        }
+        EXPECT_EQ(got, alone) << "in " << in << " out " << out << " n " << n;
+        for (size_t i = 0; i < got.size(); ++i) {
+          const float g = from_bf16(got[i]), w = from_bf16(want[i]);
+          double magnitude = 0;  // sum |w x| scale + |b|: the summation error scale
+          const int64_t r = int64_t(i) % out, k = int64_t(i) / out;
+          for (int64_t j = 0; j < in; ++j)
+            magnitude += std::abs(double(Wq[r * in + j]) * scale[r] * from_bf16(x[k * in + j]));
+          magnitude += std::abs(from_bf16(b[r]));
+          EXPECT_LE(std::abs(g - w), 2.0 * double(in + 1) * std::ldexp(magnitude, -24) + std::ldexp(std::abs(w), -7) + 1e-30)
+              << "in " << in << " out " << out << " n " << n << " row " << r;
+        }
+      }
+}
+
 // Batched attention over a cache whose prefix is stored once: each query's output is bit for
 // bit the single-query kernel's over a contiguous copy of its own slots, for sequences of
 // different lengths, 1 to 6 queries, a head width with a register path (64) and one without

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "treemesh/error.hpp"
+#include "treemesh/model/gemv.hpp"
 #include "treemesh/model/generate.hpp"
 #include "treemesh/model/sampler.hpp"
 
@@ -99,17 +100,22 @@ TEST(ModelGenerate, MaxFacesStopsGeneration) {
 }
 
 // Several seeds decoded together: each sample is bit for bit the same seed decoded alone
-// (targets, vertices, faces, steps, stop reason), in fp32 and bf16, with samples that stop
+// (targets, vertices, faces, steps, stop reason), in fp32, bf16 and int8, with samples that stop
 // at different steps (EOS, max-steps) leaving the batch while the others go on.
 TEST(ModelGenerate, BatchedSamplesAreBitIdenticalToEachSeedAlone) {
   init_torch_threads();
-  for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
+  for (const char* mode : {"fp32", "bf16", "int8"}) {
+    const auto dtype = std::string(mode) == "fp32" ? torch::kFloat : torch::kBFloat16;
     auto m = small_random_model(31);
     {  // EOS near the top: these seeds end at different steps (fp32: 63, 64, 103 and 150)
       torch::NoGradGuard ng;
       m->head_coord1->ptr<torch::nn::LinearImpl>(4)->bias[m->config().num_classes() + 1] += 0.2;
     }
     m->to_dtype(dtype);
+    if (std::string(mode) == "int8") {
+      if (!gemv_available_bf16()) continue;  // int8 decoding needs the bf16 kernel's instructions
+      ASSERT_GT(quantize_for_decoding(*m), 0);
+    }
     torch::manual_seed(3);
     auto points = torch::rand({256, 3}) - 0.5;
     GenerateOptions o;
@@ -125,7 +131,7 @@ TEST(ModelGenerate, BatchedSamplesAreBitIdenticalToEachSeedAlone) {
       one.seed = o.seed + uint64_t(k);
       auto alone = generate_mesh(*m, points, one);
       const auto& b = batch[size_t(k)];
-      EXPECT_EQ(b.targets, alone.targets) << "sample " << k << (dtype == torch::kFloat ? " fp32" : " bf16");
+      EXPECT_EQ(b.targets, alone.targets) << "sample " << k << " " << mode;
       EXPECT_EQ(b.mesh.V, alone.mesh.V) << "sample " << k;
       EXPECT_EQ(b.mesh.F, alone.mesh.F) << "sample " << k;
       EXPECT_EQ(b.steps, alone.steps) << "sample " << k;
