@@ -217,7 +217,9 @@ int run_bench(const BenchArgs& a) {
   time_windows(a.bf16 ? "bf16" : "fp32");
   int64_t int8_bytes = 0;
   if (a.int8) {
+    const auto tq = Clock::now();
     int8_bytes = quantize_for_decoding(*m);
+    out["int8_quantize_seconds"] = seconds_since(tq);
     out["int8_weight_bytes"] = int8_bytes;
     time_windows("int8");
   }
@@ -255,6 +257,9 @@ int run_bench(const BenchArgs& a) {
                   prefill_fp32_attention_s / std::max(1e-9, prefill_s));
     std::printf("\nmemory bandwidth (best before/after): copy %.1f GB/s, triad %.1f GB/s, read %.1f GB/s; weights "
                 "read per step %.1f MB\n", bw.copy / 1e9, bw.triad / 1e9, bw.read / 1e9, double(weight_bytes) / 1e6);
+    if (a.int8)
+      std::printf("int8 decode weights: %.1f MB, quantized in %.2f s\n", double(int8_bytes) / 1e6,
+                  out["int8_quantize_seconds"].get<double>());
     if (out.contains("gemv_GBps")) {
       std::printf("GEMV kernel alone (512 MiB of bf16 weights): %.1f GB/s = %.0f%% of the best plain read",
                   out["gemv_GBps"].get<double>(), 100 * out["gemv_GBps"].get<double>() * 1e9 / bw.read);
