@@ -163,6 +163,12 @@ int run_bench(const BenchArgs& a) {
   out["prefill_seconds"] = prefill_s;
   if (compare_prefill) out["prefill_fp32_attention_seconds"] = prefill_fp32_attention_s;
   out["prefix_seconds"] = encoder_s + prefill_s;
+  // the prefill's matrix products (the prefix alone: n = 0), all layers counted
+  ModelConfig prefix_cfg = cfg;
+  prefix_cfg.latent_queries = P;
+  const ForwardFlops flops = forward_flops(prefix_cfg, 0);
+  out["prefill_gflop"] = (flops.decoder_linear + flops.decoder_attention) / 1e9;
+  out["prefill_gflops_achieved"] = (flops.decoder_linear + flops.decoder_attention) / prefill_s / 1e9;
   out["windows"] = nlohmann::json::array();
   // The windows once with the model's weights, then (--int8) again with int8 decode weights.
   auto time_windows = [&](const std::string& weights) {
@@ -250,7 +256,8 @@ int run_bench(const BenchArgs& a) {
   } else {
     std::printf("bench decode: %s %s on %s, %d threads, %s GEMV\n", a.preset.c_str(), a.bf16 ? "bf16" : "fp32",
                 a.device.c_str(), at::get_num_threads(), fast_gemv_enabled() ? "treemesh AVX-512" : "torch");
-    std::printf("prefix %lld: point encoder %.2f s + prefill %.2f s = %.2f s", (long long)P, encoder_s, prefill_s,
+    std::printf("prefix %lld: point encoder %.2f s + prefill %.2f s (%.0f GFLOP at %.0f GFLOP/s) = %.2f s", (long long)P,
+                encoder_s, prefill_s, out["prefill_gflop"].get<double>(), out["prefill_gflops_achieved"].get<double>(),
                 encoder_s + prefill_s);
     if (compare_prefill)
       std::printf(" (prefill with the fp32 attention path: %.2f s, %.2fx)", prefill_fp32_attention_s,
