@@ -1,21 +1,30 @@
-// treemesh convert-weights IN -o OUT.tmw [--dtype keep|fp32|bf16|fp16]: PyTorch checkpoint
-// (or .tmw) -> .tmw, one tensor at a time (peak memory: the largest tensor, twice when
+// treemesh convert-weights IN -o OUT.{tmw,safetensors} [--dtype keep|fp32|bf16|fp16]: any
+// weights file (PyTorch checkpoint, .tmw, safetensors) -> .tmw or safetensors (by OUT's
+// extension), one tensor at a time (peak memory: the largest tensor, twice when
 // converting), checked against the reference layout, written atomically. The PointEmbed
 // basis is written as the exact fp32 values whatever the input stores or --dtype says.
+// A safetensors output carries the same JSON config a .tmw holds, serialized into
+// __metadata__["treemesh_config"] (metadata values must be strings), so that it loads
+// without flags; __metadata__["format"] = "pt" is the hub's mark of PyTorch tensors.
 #include <unistd.h>
 
 #include <chrono>
 #include <cstring>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <optional>
 
 #include "options.hpp"
 #include "command.hpp"
 #include "treemesh/util/printable.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
 #include "treemesh/ckpt/weights_source.hpp"
+#include "treemesh/mesh/formats/format_table.hpp"
+#include "treemesh/version.hpp"
 
 namespace {
 
@@ -27,7 +36,8 @@ struct Options {
 int run(const Options& o) {
   using namespace treemesh;
   const auto start = std::chrono::steady_clock::now();
-  cli::check_output_file(o.output, {o.input}, {"tmw"});
+  cli::check_output_file(o.output, {o.input}, {"tmw", "safetensors"});
+  const bool to_safetensors = extension_of(o.output) == "safetensors";
   WeightsSource src = WeightsSource::open(o.input);
   const ModelConfig cfg = src.model_config();
   if (!o.no_check) {
@@ -68,7 +78,17 @@ int run(const Options& o) {
   config["source_format"] = src.format_name();
   if (!keep) config["dtype"] = dtype_name(target);
 
-  WeightsWriter out(o.output, config, table);
+  // One writer or the other, fed the same tensors in the same order.
+  std::optional<WeightsWriter> tmw_out;
+  std::optional<SafetensorsWriter> st_out;
+  if (to_safetensors) {
+    std::vector<SafetensorsWriter::Spec> specs;
+    for (const auto& w : table) specs.push_back({w.name, w.dtype, w.shape});
+    config["treemesh_version"] = kVersion;
+    st_out.emplace(o.output, specs, std::map<std::string, std::string>{{"format", "pt"}, {kSafetensorsConfigKey, config.dump()}});
+  } else {
+    tmw_out.emplace(o.output, config, table);
+  }
   const bool tty = ::isatty(2);
   uint64_t done_bytes = 0;
   int last_pct = -1;
@@ -76,13 +96,14 @@ int run(const Options& o) {
   const std::vector<float> exact_basis = point_embed_basis();
   for (size_t i = 0; i < src.tensors().size(); ++i) {
     const SourceTensor& t = src.tensors()[i];
-    const WeightsTensor& w = out.tensors()[i];
-    buf.resize(w.bytes);
+    const WeightsTensor& w = table[i];
+    buf.resize(size_t(shape_numel(w.shape)) * size_t(dtype_size(w.dtype)));
     if (t.name == kPointEmbedBasisKey && w.dtype == DType::Float32 && buf.size() == exact_basis.size() * sizeof(float))
       std::memcpy(buf.data(), exact_basis.data(), buf.size());  // the fixed values, not a narrowed copy
     else
       src.read_as(t, w.dtype, buf.data(), buf.size());
-    out.write_next(buf.data(), buf.size());
+    if (st_out) st_out->write_next(buf.data(), buf.size());
+    else tmw_out->write_next(buf.data(), buf.size());
     done_bytes += t.bytes();
     const int pct = in_bytes ? static_cast<int>(100 * done_bytes / in_bytes) : 100;
     if (tty || pct / 10 != last_pct / 10 || i + 1 == src.tensors().size()) {
@@ -91,7 +112,8 @@ int run(const Options& o) {
       last_pct = pct;
     }
   }
-  out.finish();
+  if (st_out) st_out->finish();
+  else tmw_out->finish();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (tty) std::fprintf(stderr, "\n");
   std::printf("wrote %s: %zu tensors, %s, %s, %.2f s\n", o.output.c_str(), table.size(), describe(cfg).c_str(),
@@ -100,12 +122,12 @@ int run(const Options& o) {
 }
 
 const bool registered = treemesh::cli::add_command(
-    "convert-weights", "Convert a PyTorch checkpoint (or .tmw) to treemesh's .tmw weights file",
+    "convert-weights", "Convert a weights file (.pt, .tmw, .safetensors) to .tmw or .safetensors",
     [](CLI::App& sub) {
       auto o = std::make_shared<Options>();
-      sub.add_option("input", o->input, "Checkpoint (.pt from torch.save, state dict under 'model') or .tmw")
+      sub.add_option("input", o->input, "Checkpoint (.pt from torch.save, state dict under 'model'), .tmw or .safetensors")
           ->required()->check(CLI::ExistingFile);
-      sub.add_option("-o,--output", o->output, "Output .tmw file (written atomically)")->required();
+      sub.add_option("-o,--output", o->output, "Output .tmw or .safetensors file (by its extension; written atomically)")->required();
       sub.add_option("--dtype", o->dtype, "Floating-point dtype of the output: keep, fp32, bf16 or fp16")
           ->check(CLI::IsMember({"keep", "fp32", "bf16", "fp16"}));
       sub.add_flag("--no-check", o->no_check, "Skip the check against the reference state-dict layout");

@@ -5,6 +5,7 @@
 #    the whole build is then instrumented for coverage (top-level CMakeLists.txt).
 set(FUZZ_SEEDS_ckpt_open_fuzz ${PROJECT_SOURCE_DIR}/tests/fixtures/ckpt)
 set(FUZZ_SEEDS_tmw_open_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/corpus/tmw)
+set(FUZZ_SEEDS_safetensors_open_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/corpus/safetensors)
 set(FUZZ_SEEDS_tmsq_parse_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/corpus/tmsq)
 set(FUZZ_SEEDS_mesh_formats_fuzz ${PROJECT_SOURCE_DIR}/tests/fixtures/dataset/real/0ad_kart_s_wall_s.pmd
     ${PROJECT_SOURCE_DIR}/tests/fixtures/dataset/real/megaglest_stone3.g3d

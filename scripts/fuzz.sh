@@ -2,14 +2,14 @@
 # Runs the libFuzzer programs of fuzz/ (clang, ASan + UBSan, coverage-guided), each for
 # SECONDS (default 60) on a copy of its seed files. Builds them into ./build-fuzz first.
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: ckpt_open_fuzz tmw_open_fuzz
-# tmsq_parse_fuzz mesh_formats_fuzz scene_guard_fuzz config_json_fuzz pickle_fuzz
+# safetensors_open_fuzz tmsq_parse_fuzz mesh_formats_fuzz scene_guard_fuzz config_json_fuzz pickle_fuzz
 # shard_record_fuzz manifest_fuzz; default all). Crashing inputs are left in ./build-fuzz.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-60}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(ckpt_open_fuzz tmw_open_fuzz tmsq_parse_fuzz mesh_formats_fuzz scene_guard_fuzz
+[ ${#targets[@]} -gt 0 ] || targets=(ckpt_open_fuzz tmw_open_fuzz safetensors_open_fuzz tmsq_parse_fuzz mesh_formats_fuzz scene_guard_fuzz
   config_json_fuzz pickle_fuzz shard_record_fuzz manifest_fuzz)
 CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DTREEMESH_BUILD_FUZZ=ON -DTREEMESH_WITH_TORCH=OFF \
   -DTREEMESH_BUILD_TESTS=OFF -DTREEMESH_BUILD_BENCH=OFF > build-fuzz-configure.log 2>&1 ||
@@ -18,6 +18,7 @@ cmake --build build-fuzz -j "$(nproc)" --target fuzz_programs
 declare -A seeds=(
   [ckpt_open_fuzz]="tests/fixtures/ckpt"
   [tmw_open_fuzz]="fuzz/corpus/tmw"
+  [safetensors_open_fuzz]="fuzz/corpus/safetensors"
   [tmsq_parse_fuzz]="fuzz/corpus/tmsq"
   [mesh_formats_fuzz]="tests/fixtures/dataset/real fuzz/corpus/points"
   [scene_guard_fuzz]="fuzz/corpus/scene"

@@ -161,7 +161,7 @@ const bool train_registered = cli::add_command(
       fresh.add(sub, "--val-every", &TrainConfig::val_every, "steps between validation passes");
       fresh.add(sub, "--val-samples", &TrainConfig::val_samples, "validation samples per pass");
       fresh.add(sub, "--init-weights", &TrainConfig::init_weights,
-                "start a new run from these weights (.tmw or .pt; same model config)");
+                "start a new run from these weights (.tmw, .safetensors or .pt; same model config)");
       fresh.add(sub, "--seed", &TrainConfig::seed, "random seed (init, data order, augmentation)");
       fresh.add(sub, "--threads", &TrainConfig::threads, "LibTorch threads");
       sub.add_flag("--resume", a->resume, "continue the run in --out from its latest checkpoint");
@@ -171,7 +171,7 @@ const bool train_registered = cli::add_command(
       run.add(sub, "--device", &TrainConfig::device,
               "cpu, cuda or cuda:N (with several ranks, cuda is cuda:LOCAL_RANK); a run resumes on any device");
       sub.add_option("--export", a->export_path,
-                     "write the run's latest checkpoint as a .tmw weights file for `generate` and exit");
+                     "write the run's latest checkpoint as a .tmw (or .safetensors) weights file for `generate` and exit");
       sub.add_option("--dtype", a->dtype, "--export precision: bf16 (half the size) or fp32")->capture_default_str();
       return [a] {
         if (!a->export_path.empty()) {

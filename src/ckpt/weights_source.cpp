@@ -1,4 +1,5 @@
-// WeightsSource: format detection and a common tensor list over TorchCheckpoint / WeightsFile.
+// WeightsSource: format detection and a common tensor list over TorchCheckpoint /
+// WeightsFile / SafetensorsFile.
 #include "treemesh/ckpt/weights_source.hpp"
 
 #include <fcntl.h>
@@ -10,7 +11,9 @@
 #include <unordered_map>
 
 #include "treemesh/error.hpp"
+#include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/torch_checkpoint.hpp"
+#include "treemesh/util/json_limits.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
 
 namespace treemesh {
@@ -19,6 +22,8 @@ struct WeightsSource::Impl {
   std::string path;
   std::optional<TorchCheckpoint> pt;
   std::optional<WeightsFile> tmw;
+  std::optional<SafetensorsFile> st;
+  nlohmann::json st_config = nlohmann::json::object();  // parsed __metadata__ treemesh_config
   std::vector<SourceTensor> tensors;
   std::unordered_map<std::string, size_t> by_name;
   nlohmann::json empty_config = nlohmann::json::object();
@@ -32,11 +37,12 @@ WeightsSource::~WeightsSource() = default;
 WeightsSource WeightsSource::open(const std::string& path) {
   auto impl = std::make_unique<Impl>();
   impl->path = path;
-  char head[4] = {0, 0, 0, 0};
+  unsigned char head[9] = {0};
+  ssize_t got = 0;
   {
     int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
-    const ssize_t got = ::pread(fd, head, 4, 0);
+    got = ::pread(fd, head, sizeof head, 0);
     ::close(fd);
     if (got < 4) fail("{}: not a weights file (only {} bytes)", path, got < 0 ? 0 : got);
   }
@@ -46,8 +52,17 @@ WeightsSource WeightsSource::open(const std::string& path) {
   } else if (std::memcmp(head, "PK", 2) == 0) {
     impl->pt.emplace(TorchCheckpoint::open(path, "model"));
     for (const auto& t : impl->pt->tensors()) impl->tensors.push_back({t.name, t.dtype, t.shape});
+  } else if (looks_like_safetensors(head, size_t(got))) {
+    impl->st.emplace(SafetensorsFile::open(path));
+    for (const auto& t : impl->st->tensors()) impl->tensors.push_back({t.name, t.dtype, t.shape});
+    const auto& meta = impl->st->metadata();
+    if (auto it = meta.find(kSafetensorsConfigKey); it != meta.end()) {
+      impl->st_config = parse_untrusted_json(it->second, path + ": __metadata__ " + kSafetensorsConfigKey);
+      if (!impl->st_config.is_object())
+        fail("{}: __metadata__ {} is a JSON {}, not an object", path, kSafetensorsConfigKey, impl->st_config.type_name());
+    }
   } else {
-    fail("{}: not a weights file (neither a .tmw nor a PyTorch zip checkpoint)", path);
+    fail("{}: not a weights file (neither a .tmw, a PyTorch zip checkpoint nor safetensors)", path);
   }
   for (size_t i = 0; i < impl->tensors.size(); ++i) impl->by_name.emplace(impl->tensors[i].name, i);
   WeightsSource s;
@@ -55,8 +70,12 @@ WeightsSource WeightsSource::open(const std::string& path) {
   return s;
 }
 
-WeightsFormat WeightsSource::format() const { return impl_->tmw ? WeightsFormat::Tmw : WeightsFormat::Torch; }
-const char* WeightsSource::format_name() const { return impl_->tmw ? "treemesh-tmw" : "pytorch-zip"; }
+WeightsFormat WeightsSource::format() const {
+  return impl_->tmw ? WeightsFormat::Tmw : impl_->st ? WeightsFormat::Safetensors : WeightsFormat::Torch;
+}
+const char* WeightsSource::format_name() const {
+  return impl_->tmw ? "treemesh-tmw" : impl_->st ? "safetensors" : "pytorch-zip";
+}
 const std::string& WeightsSource::path() const { return impl_->path; }
 const std::vector<SourceTensor>& WeightsSource::tensors() const { return impl_->tensors; }
 void WeightsSource::set_verify_checksums(bool on) {
@@ -66,7 +85,10 @@ void WeightsSource::set_verify_checksums(bool on) {
 
 const TorchCheckpoint* WeightsSource::torch_checkpoint() const { return impl_->pt ? &*impl_->pt : nullptr; }
 const WeightsFile* WeightsSource::weights_file() const { return impl_->tmw ? &*impl_->tmw : nullptr; }
-const nlohmann::json& WeightsSource::config() const { return impl_->tmw ? impl_->tmw->config() : impl_->empty_config; }
+const SafetensorsFile* WeightsSource::safetensors_file() const { return impl_->st ? &*impl_->st : nullptr; }
+const nlohmann::json& WeightsSource::config() const {
+  return impl_->tmw ? impl_->tmw->config() : impl_->st ? impl_->st_config : impl_->empty_config;
+}
 
 const SourceTensor* WeightsSource::find(const std::string& name) const {
   auto it = impl_->by_name.find(name);
@@ -81,7 +103,8 @@ std::vector<NamedShape> WeightsSource::named_shapes() const {
 
 ModelConfig WeightsSource::model_config() const {
   const nlohmann::json& j = config();
-  if (impl_->tmw && j.contains("model_config")) return config_from_json(j.at("model_config").dump(), impl_->path);
+  if ((impl_->tmw || impl_->st) && j.contains("model_config"))
+    return config_from_json(j.at("model_config").dump(), impl_->path);
   int64_t heads_hint = 0;
   if (impl_->tmw && j.contains("state_dict_config") && j["state_dict_config"].is_object()) {
     const auto& h = j["state_dict_config"].value("heads", nlohmann::json());
@@ -89,8 +112,10 @@ ModelConfig WeightsSource::model_config() const {
   }
   try {
     ModelConfig c = infer_model_config(named_shapes(), heads_hint);
-    // A PyTorch state dict is taken to be the reference's, trained on Y-up Objaverse meshes;
-    // treemesh's own models are .tmw files (Z up unless their config says otherwise).
+    // A PyTorch state dict (or a safetensors file without treemesh's config, e.g. the
+    // reference's weights re-saved for the hub) is taken to be the reference's, trained on
+    // Y-up Objaverse meshes; treemesh's own models carry their config (Z up unless it says
+    // otherwise).
     if (!impl_->tmw) c.up = UpAxis::Y;
     return c;
   } catch (const Error& e) {
@@ -111,6 +136,10 @@ void WeightsSource::read(const SourceTensor& t, void* dst, size_t bytes) const {
     const WeightsTensor* w = impl_->tmw->find(t.name);
     if (!w) fail("{}: no tensor '{}'", impl_->path, t.name);
     impl_->tmw->read_tensor(*w, dst, bytes);
+  } else if (impl_->st) {
+    const SafetensorsTensor* w = impl_->st->find(t.name);
+    if (!w) fail("{}: no tensor '{}'", impl_->path, t.name);
+    impl_->st->read_tensor(*w, dst, bytes);
   } else {
     const TensorRecord* r = impl_->pt->find(t.name);
     if (!r) fail("{}: no tensor '{}'", impl_->path, t.name);

@@ -7,6 +7,7 @@
 #include "treemesh/ckpt/dtype.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
+#include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/weights_source.hpp"
 #include "treemesh/version.hpp"
 
@@ -41,7 +42,7 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
     fail("{}: weights can be loaded as float32 or bfloat16 only", path);
   auto src = WeightsSource::open(path);
   LoadedModel out;
-  out.format = src.format() == WeightsFormat::Tmw ? "tmw" : "torch";
+  out.format = src.format() == WeightsFormat::Tmw ? "tmw" : src.format() == WeightsFormat::Safetensors ? "safetensors" : "torch";
   out.file_config = src.config();
   out.config = src.model_config();
   try {
@@ -89,12 +90,26 @@ void save_model(TreeMeshGPTImpl& model, const std::string& path, const nlohmann:
     w.shape = t.sizes().vec();
     table.push_back(w);
   }
-  WeightsWriter out(path, config, table);
+  // PATH.safetensors: the hub's format, the config in __metadata__ as convert-weights writes
+  // it; anything else: .tmw.
+  const bool st = path.size() > 12 && path.compare(path.size() - 12, 12, ".safetensors") == 0;
+  std::optional<WeightsWriter> tmw_out;
+  std::optional<SafetensorsWriter> st_out;
+  if (st) {
+    std::vector<SafetensorsWriter::Spec> specs;
+    for (const auto& w : table) specs.push_back({w.name, w.dtype, w.shape});
+    st_out.emplace(path, specs, std::map<std::string, std::string>{{"format", "pt"}, {kSafetensorsConfigKey, config.dump()}});
+  } else {
+    tmw_out.emplace(path, config, table);
+  }
   for (size_t i = 0; i < state.size(); ++i) {
     auto host = state[i].second.detach().to(torch::kCPU).to(torch_dtype(table[i].dtype)).contiguous();
-    out.write_next(host.data_ptr(), size_t(host.numel()) * host.element_size());
+    const size_t bytes = size_t(host.numel()) * host.element_size();
+    if (st_out) st_out->write_next(host.data_ptr(), bytes);
+    else tmw_out->write_next(host.data_ptr(), bytes);
   }
-  out.finish();
+  if (st_out) st_out->finish();
+  else tmw_out->finish();
 }
 
 LoadedModel load_model_spec(const std::string& spec, const LoadOptions& opt) {

@@ -1,7 +1,8 @@
 #pragma once
-// One loading API over both weights formats: a PyTorch checkpoint (.pt, read by
-// TorchCheckpoint, state dict under 'model') or a treemesh weights file (.tmw), chosen by the
-// file's first bytes. Tensors are read one at a time straight into caller memory (optionally
+// One loading API over the three weights formats: a PyTorch checkpoint (.pt, read by
+// TorchCheckpoint, state dict under 'model'), a treemesh weights file (.tmw) or a
+// safetensors file (the Hugging Face hub's, safetensors_file.hpp), chosen by the file's
+// first bytes, never by its name. Tensors are read one at a time straight into caller memory (optionally
 // converted between float32 / bfloat16 / float16), so loading never holds two copies.
 #include <cstdint>
 #include <memory>
@@ -17,8 +18,9 @@ namespace treemesh {
 
 class TorchCheckpoint;
 class WeightsFile;
+class SafetensorsFile;
 
-enum class WeightsFormat { Torch, Tmw };
+enum class WeightsFormat { Torch, Tmw, Safetensors };
 
 struct SourceTensor {
   std::string name;
@@ -30,20 +32,24 @@ struct SourceTensor {
 
 class WeightsSource {
  public:
-  // Opens PATH as .tmw (magic "TMW1") or as a PyTorch zip checkpoint ("PK"); throws Error
-  // otherwise. [O(table / pickle)]
+  // Opens PATH as .tmw (magic "TMW1"), a PyTorch zip checkpoint ("PK") or safetensors (a
+  // little-endian u64 header length, then '{'); throws Error otherwise. [O(table / pickle /
+  // header)]
   static WeightsSource open(const std::string& path);
 
   WeightsFormat format() const;
-  const char* format_name() const;  // "pytorch-zip" or "treemesh-tmw"
+  const char* format_name() const;  // "pytorch-zip", "treemesh-tmw" or "safetensors"
   const std::string& path() const;
   const std::vector<SourceTensor>& tensors() const;  // in file order
   const SourceTensor* find(const std::string& name) const;  // nullptr if absent [O(1)]
   std::vector<NamedShape> named_shapes() const;  // for check_state_dict / inference [O(keys)]
 
-  // .tmw: the stored JSON config; .pt: {} (a .pt carries no config).
+  // .tmw: the stored JSON config; safetensors: the JSON object in
+  // __metadata__["treemesh_config"] (what convert-weights stores), else {}; .pt: {} (a .pt
+  // carries no config).
   const nlohmann::json& config() const;
-  // The model config: a .tmw's config["model_config"] when present (exact, heads included);
+  // The model config: a .tmw's or safetensors' config["model_config"] when present (exact,
+  // heads included);
   // otherwise inferred from the shapes (infer_model_config), with a legacy .tmw's
   // config["state_dict_config"]["heads"] as the heads hint. Throws Error "PATH: ...". [O(keys)]
   ModelConfig model_config() const;
@@ -57,11 +63,13 @@ class WeightsSource {
   // floating dtypes convert. Uses one temporary of the tensor's size when converting. [O(bytes)]
   void read_as(const SourceTensor& t, DType to, void* dst, size_t bytes) const;
 
-  // Checksum checks on reads (zip CRC-32 / .tmw per-tensor CRC-32); default on.
+  // Checksum checks on reads (zip CRC-32 / .tmw per-tensor CRC-32; safetensors has none);
+  // default on.
   void set_verify_checksums(bool on);
 
   const TorchCheckpoint* torch_checkpoint() const;  // nullptr unless format() == Torch
   const WeightsFile* weights_file() const;          // nullptr unless format() == Tmw
+  const SafetensorsFile* safetensors_file() const;  // nullptr unless format() == Safetensors
 
   WeightsSource(WeightsSource&&) noexcept;
   WeightsSource& operator=(WeightsSource&&) noexcept;

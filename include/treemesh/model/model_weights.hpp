@@ -31,19 +31,21 @@ struct LoadOptions {
 struct LoadedModel {
   TreeMeshGPT model{nullptr};
   ModelConfig config;
-  std::string format;  // "torch" (.pt), "tmw" or "random"
-  nlohmann::json file_config;  // the .tmw's JSON config ({} for .pt)
+  std::string format;  // "torch" (.pt), "tmw", "safetensors" or "random"
+  nlohmann::json file_config;  // the .tmw's (or treemesh safetensors') JSON config ({} for .pt)
 };
 
-// Opens PATH (.pt / .pth / .ckpt as a torch.save archive with a 'model' state dict, or a
-// treemesh weights file), builds the model from WeightsSource::model_config() and loads every
+// Opens PATH (.pt / .pth / .ckpt as a torch.save archive with a 'model' state dict, a
+// treemesh weights file or safetensors; WeightsSource tells them apart), builds the model from WeightsSource::model_config() and loads every
 // tensor but the PointEmbed basis, which keeps its exact fixed values (a file's copy is only
 // checked: an older treemesh stored it in bf16). Throws Error "PATH: ..." for garbage,
 // missing/unexpected/wrong-shape keys, a config out of range, or a config other than *expect.
 // [O(file size)]
 LoadedModel load_model(const std::string& path, const LoadOptions& opt = {});
 
-// The one .tmw writer for models (atomic: temp file + rename). Each tensor is stored as
+// The one weights writer for models (atomic: temp file + rename): a .tmw, or safetensors
+// when PATH ends in .safetensors (the config in __metadata__["treemesh_config"], as
+// convert-weights writes it). Each tensor is stored as
 // stored_dtype(name, its dtype, `dtype`): floating weights narrowed to `dtype` when given,
 // else kept, the PointEmbed basis always float32. Config JSON {"format", "treemesh_version",
 // "model_config", "dtype"} plus the entries of `extra` (e.g. a training step). Readable by
