@@ -1,12 +1,17 @@
-// treemesh inspect-model FILE [--json] [--strict]: what a weights file holds - format,
-// sizes (stored or inferred), parameter count, dtypes, per-module sizes and whether it
-// matches the reference state-dict layout. Reads only the metadata, never the tensor data.
+// treemesh inspect-model FILE [--json] [--strict]: what a weights file (.pt, .tmw,
+// safetensors) holds - format, sizes (stored or inferred), parameter count, dtypes,
+// per-module sizes and whether it matches the reference state-dict layout. Reads only the
+// metadata, never the tensor data (but the PointEmbed basis, 72 values, to check it).
+// The parameter count is the trainable one: every tensor but the PointEmbed basis, a fixed
+// buffer of 3 x 24 values (kPointEmbedBasisKey) that training never changes; "elements"
+// counts that buffer too.
 #include <cstdio>
 #include <map>
 
 #include "command.hpp"
 #include "treemesh/util/printable.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/torch_checkpoint.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
@@ -40,8 +45,8 @@ int run(const Options& o) {
     if (t.name != kPointEmbedBasisKey) params += n;
   }
   j["tensors"] = src.tensors().size();
-  j["parameters"] = params;
-  j["elements"] = elements;
+  j["parameters"] = params;  // trainable: without the fixed PointEmbed basis
+  j["elements"] = elements;  // every stored value, the basis included
   j["tensor_bytes"] = bytes;
   j["dtypes"] = dtypes;
   for (const auto& [name, g] : groups) j["groups"][name] = {{"tensors", g.first}, {"elements", g.second}};
@@ -50,12 +55,18 @@ int run(const Options& o) {
     j["version"] = w->version();
     j["config"] = w->config();
   }
+  if (const SafetensorsFile* st = src.safetensors_file()) {
+    j["header_bytes"] = st->header_bytes();
+    j["metadata_keys"] = nlohmann::json::array();
+    for (const auto& [k, v] : st->metadata()) j["metadata_keys"].push_back(k);
+    if (!src.config().empty()) j["config"] = src.config();
+  }
   bool valid = false;
   try {
     const ModelConfig cfg = src.model_config();
     j["model_config"] = nlohmann::json::parse(config_to_json(cfg));
     j["model"] = describe(cfg);
-    j["config_source"] = (src.weights_file() && src.config().contains("model_config")) ? "stored" : "inferred from shapes";
+    j["config_source"] = (src.format() != WeightsFormat::Torch && src.config().contains("model_config")) ? "stored" : "inferred from shapes";
     const LayoutCheck check = check_state_dict(src.named_shapes(), expected_state_dict(cfg));
     if (check.ok()) {
       src.check_point_embed_basis();
@@ -84,8 +95,10 @@ int run(const Options& o) {
     if (j.contains("model"))
       std::printf("config      %s (%s)\n", j["model"].get<std::string>().c_str(),
                   j["config_source"].get<std::string>().c_str());
-    std::printf("tensors     %zu, %lld parameters (%.1f M), %.1f MB\n", src.tensors().size(),
-                static_cast<long long>(params), params / 1e6, bytes / 1e6);
+    std::printf("tensors     %zu, %.1f MB\n", src.tensors().size(), bytes / 1e6);
+    std::printf("parameters  %lld (%.2f M) trainable; %lld with the fixed PointEmbed basis (%lld values)\n",
+                static_cast<long long>(params), params / 1e6, static_cast<long long>(elements),
+                static_cast<long long>(elements - params));
     std::printf("dtypes     ");
     for (const auto& [name, n] : dtypes) std::printf(" %s: %lld", name.c_str(), static_cast<long long>(n));
     std::printf("\ngroups\n");
@@ -99,10 +112,10 @@ int run(const Options& o) {
 }
 
 const bool registered = treemesh::cli::add_command(
-    "inspect-model", "Show what a weights file (.pt or .tmw) holds and check it against the reference layout",
+    "inspect-model", "Show what a weights file (.pt, .tmw or .safetensors) holds and check it against the reference layout",
     [](CLI::App& sub) {
       auto o = std::make_shared<Options>();
-      sub.add_option("file", o->input, "Checkpoint (.pt) or treemesh weights (.tmw)")->required()->check(CLI::ExistingFile);
+      sub.add_option("file", o->input, "Checkpoint (.pt), treemesh weights (.tmw) or safetensors")->required()->check(CLI::ExistingFile);
       sub.add_flag("--json", o->json, "Print JSON instead of text");
       sub.add_flag("--strict", o->strict, "Exit with status 1 if the layout does not match");
       return [o] { return run(*o); };
