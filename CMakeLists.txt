@@ -20,8 +20,12 @@ option(TREEMESH_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(TREEMESH_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TREEMESH_WITH_NCCL "NCCL process groups for multi-GPU training (a CUDA LibTorch with c10d NCCL)" OFF)
 option(TREEMESH_BUILD_FUZZ "Also build the libFuzzer programs of fuzz/ (needs clang)" OFF)
+# The Python module (python/, `import treemesh`): on when pybind11 and a Python with numpy
+# are found (Debian: pybind11-dev python3-pybind11 python3-numpy python3-dev).
+set(TREEMESH_BUILD_PYTHON AUTO CACHE STRING "Build the Python module: AUTO (when pybind11 is found), ON or OFF")
 
 include(cmake/dependencies.cmake)
+include(cmake/python.cmake)
 
 # tcmalloc: glibc malloc makes LibTorch steps several times slower (page faults). Not in a
 # sanitizer build: ASan brings its own allocator, and tcmalloc's start-up registration is
@@ -79,6 +83,9 @@ if(TREEMESH_BUILD_TESTS)
   endif()
 endif()
 add_subdirectory(fuzz)
+if(TREEMESH_PYTHON_ENABLED)
+  add_subdirectory(python)
+endif()
 if(TREEMESH_BUILD_BENCH)
   find_package(benchmark QUIET)
   if(benchmark_FOUND)

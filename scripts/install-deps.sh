@@ -9,6 +9,8 @@ PKGS=(
   libtorch-dev libopenblas0-openmp libtcmalloc-minimal4 libgoogle-perftools-dev
   libqhull-dev libopen3d-dev chromium libgloo-dev libarchive-dev
   assimp-testmodels
+  # the Python module (python/, docs/python.md) and its tests (python3-yaml: the model-card check)
+  pybind11-dev python3-pybind11 python3-pytest python3-numpy python3-dev python3-yaml
   # clang and its runtime (libFuzzer, sanitizers) build the fuzz programs: scripts/fuzz.sh
   clang libclang-rt-14-dev
 )

@@ -23,6 +23,7 @@ TEST(CliInstall, MovedPrefixGeneratesWithTheInstalledDefaultModel) {
   fs::rename(dir + "/first", dir + "/moved");
   const std::string p = dir + "/moved";
   for (const char* f : {"bin/treemesh", "bin/treemesh-full", "share/treemesh/models/default/model.tmw",
+                        "share/treemesh/models/default/model.safetensors",
                         "share/treemesh/models/default/MODEL.md", "include/treemesh/mesh/mesh.hpp",
                         "lib/libtreemesh_core.a", "lib/cmake/treemesh/treemeshConfig.cmake",
                         "lib/cmake/treemesh/treemeshTargets.cmake", "lib/pkgconfig/treemesh.pc",

@@ -1,0 +1,232 @@
+"""The Python module on real data: the reference tokenizer's golden sequences, round trips,
+bad input, the CLI's counts, and a generation with the tiny test model. Run by ctest
+(python.pytest) with PYTHONPATH=BUILD/python; TREEMESH_SOURCE_DIR and TREEMESH_CLI say where
+the data and the CLI are."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import treemesh
+
+SRC = os.environ.get("TREEMESH_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+SHARED = os.path.join(SRC, "..", "shared")
+CLI = os.environ.get("TREEMESH_CLI", "treemesh")
+NUT = os.path.join(SRC, "examples", "objaverse_nut.obj")
+
+
+def golden(name):
+    with open(os.path.join(SHARED, "golden", f"official_sequence_{name}.json")) as f:
+        return json.load(f)
+
+
+def canonical_faces(F):
+    """Faces as a sorted list of tuples, each rotated to start at its smallest corner."""
+    out = []
+    for f in np.asarray(F).tolist():
+        k = f.index(min(f))
+        out.append(tuple(f[k:] + f[:k]))
+    return sorted(out)
+
+
+@pytest.mark.parametrize("name", ["nut", "pig"])
+def test_tokenize_reproduces_the_reference_sequence(name):
+    g = golden(name)
+    Vq = np.array(g["vertices_q"], dtype=np.int32)
+    F = np.array(g["faces"], dtype=np.int32)
+    rng = np.random.default_rng(7)
+    # The order of vertices and of faces must not matter: shuffle both.
+    perm = rng.permutation(len(Vq))
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(len(perm))
+    Vs = np.empty_like(Vq)
+    Vs[perm] = Vq
+    Fs = perm[F][rng.permutation(len(F))].astype(np.int32)
+    for V, faces, kw in [(Vq, F, {}), (Vs, Fs, {}),
+                         # floats on the grid, dequantized as the golden file says, not renormalized
+                         (Vq / 127.0 - 0.5, F, {"normalize": False})]:
+        t = treemesh.tokenize(V, faces, bits=7, **kw)
+        assert np.array_equal(t["vertices"], Vq)
+        assert len(t["components"]) == len(g["components"])
+        for got, want in zip(t["components"], g["components"]):
+            assert got["inputs"].dtype == np.int32 and got["inputs"].shape[1] == 2
+            assert got["inputs"].tolist() == want["inputs"]
+            assert got["targets"].tolist() == want["targets"]
+        n = sum(len(c["targets"]) for c in t["components"])
+        assert n == g["n_seq"] == 2 * g["n_faces"] + 2 * len(g["components"])
+        C = len(g["components"])
+        assert len(t["decoder"]["targets"]) == 2 * g["n_faces"] + 4 * C + 1
+        assert t["decoder"]["inputs"][0].tolist() == [-1, -1]
+        assert t["decoder"]["targets"][-1] == treemesh.EOS
+
+
+@pytest.mark.parametrize("name", ["nut", "pig"])
+def test_detokenize_round_trip(name):
+    g = golden(name)
+    t = treemesh.tokenize(np.array(g["vertices_q"], dtype=np.int32), np.array(g["faces"], dtype=np.int32))
+    dec = t["decoder"]
+    faces, problems = treemesh.detokenize(dec["targets"], len(t["vertices"]))
+    assert problems == []
+    assert canonical_faces(faces) == canonical_faces(g["faces"])
+    # With the inputs checked too, and back to float vertices.
+    V, faces2, problems = treemesh.detokenize(dec["targets"], inputs=dec["inputs"], vertices=t["vertices"], bits=7)
+    assert problems == [] and np.array_equal(faces, faces2)
+    assert np.allclose(V, np.array(g["vertices_q"]) / 127.0 - 0.5)
+    # The training sequence ends in EOS right after the last face and decodes the same faces.
+    tr = t["training"]["targets"]
+    assert tr[-1] == treemesh.EOS
+    assert canonical_faces(treemesh.detokenize(tr, len(t["vertices"]))[0]) == canonical_faces(g["faces"])
+
+
+def test_read_write_round_trip_without_copies(tmp_path):
+    V, F = treemesh.read_mesh(NUT)
+    assert V.dtype == np.float64 and V.ndim == 2 and V.shape[1] == 3
+    assert F.dtype == np.int32 and F.shape[1] == 3 and F.max() < len(V)
+    assert not V.flags.owndata and V.base is not None  # the C++ vector itself, not a copy
+    for ext in ("obj", "ply", "glb"):
+        out = str(tmp_path / f"nut.{ext}")
+        treemesh.write_mesh(out, V, F)
+        V2, F2 = treemesh.read_mesh(out)
+        assert np.allclose(V2, V, atol=1e-6) and np.array_equal(F2, F), ext
+    # Non-contiguous and other dtypes are converted (once), not refused.
+    treemesh.write_mesh(str(tmp_path / "t.obj"), np.asfortranarray(V.astype(np.float32)), F.astype(np.int64))
+
+
+def test_prepare_and_tokenize_match_the_cli():
+    V, F = treemesh.read_mesh(NUT)
+    Vq, Fq, report = treemesh.prepare(V, F, bits=7)
+    cli = json.loads(subprocess.run([CLI, "inspect", NUT, "--json"], check=True, capture_output=True, text=True).stdout)
+    if isinstance(cli, list):
+        cli = cli[0]
+    for key in ("input", "cleaned", "removed", "components", "boundary_loops", "closed", "tokenizable"):
+        assert report[key] == cli[key], key
+    assert Vq.dtype == np.int32 and len(Vq) == cli["cleaned"]["vertices"] and len(Fq) == cli["cleaned"]["faces"]
+    t = treemesh.tokenize(V, F, bits=7)
+    assert sum(len(c["targets"]) for c in t["components"]) == cli["tree_length"]
+    assert len(t["decoder"]["targets"]) == cli["decoder_length"]
+    # tokenize's mesh is prepare's
+    assert np.array_equal(t["vertices"], Vq) and np.array_equal(t["faces"], Fq)
+
+
+def test_bad_input_raises_with_the_reason(tmp_path):
+    V, F = treemesh.read_mesh(NUT)
+    with pytest.raises(ValueError, match="V must be #V by 3"):
+        treemesh.tokenize(V[:, :2], F)
+    with pytest.raises(ValueError, match="F must hold integers"):
+        treemesh.tokenize(V, F.astype(np.float64))
+    bad = F.copy()
+    bad[5, 1] = len(V) + 3
+    with pytest.raises(ValueError, match="face 5"):
+        treemesh.tokenize(V, bad)
+    with pytest.raises(ValueError, match="does not fit int32"):
+        treemesh.tokenize(V, F.astype(np.int64) + (1 << 32))
+    nan = V.copy()
+    nan[2, 0] = np.nan
+    with pytest.raises(ValueError, match="2"):
+        treemesh.prepare(nan, F)
+    with pytest.raises(ValueError, match="bits = 4"):
+        treemesh.tokenize(V, F, bits=4)
+    with pytest.raises(ValueError, match=r"\[-0.5, 0.5\]"):
+        treemesh.tokenize(V * 10, F, normalize=False)
+    with pytest.raises(ValueError, match="normalize must be"):
+        treemesh.prepare(V, F, normalize="sideways")
+    # A non-manifold edge: the same directed edge in two faces.
+    Vn = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float64)
+    with pytest.raises(ValueError):
+        treemesh.tokenize(Vn, np.array([[0, 1, 2], [0, 1, 3]], dtype=np.int32))
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        treemesh.read_mesh(str(tmp_path / "missing.obj"))
+    junk = tmp_path / "junk.ply"
+    junk.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99999999\nend_header\n")
+    with pytest.raises(OSError, match="junk.ply"):
+        treemesh.read_mesh(str(junk))
+    with pytest.raises(OSError):
+        treemesh.write_mesh(str(tmp_path / "no" / "dir.obj"), V, F)
+    with pytest.raises(OSError, match=".xyz"):
+        treemesh.write_mesh(str(tmp_path / "x.xyz"), V, F)
+
+
+def test_detokenize_is_garbage_safe():
+    rng = np.random.default_rng(3)
+    for i in range(300):
+        n = int(rng.integers(0, 200))
+        targets = rng.integers(-4, 40, size=n).astype(np.int64)
+        faces, problems = treemesh.detokenize(targets, 30, strict=False)
+        assert faces.shape[1] == 3 and (faces.size == 0 or faces.max() < 30)
+        if problems:
+            with pytest.raises(ValueError, match="detokenize: "):
+                treemesh.detokenize(targets, 30)
+    with pytest.raises(ValueError, match="inputs has 2 rows, targets 3"):
+        treemesh.detokenize(np.array([0, 1, 2]), 3, inputs=np.zeros((2, 2), dtype=np.int32))
+    with pytest.raises(ValueError, match="num_vertices"):
+        treemesh.detokenize(np.array([0, 1, 2]))
+    with pytest.raises(ValueError, match="must hold integers"):
+        treemesh.detokenize(np.array([0.5]), 3)
+
+
+def test_sampling_and_metrics():
+    V, F = treemesh.read_mesh(NUT)
+    P = treemesh.sample_points(V, F, 5000, seed=1)
+    assert P.shape == (5000, 3) and P.dtype == np.float64
+    assert np.array_equal(P, treemesh.sample_points(V, F, 5000, seed=1))
+    assert not np.array_equal(P, treemesh.sample_points(V, F, 5000, seed=2))
+    lo, hi = V.min(0), V.max(0)
+    assert (P >= lo - 1e-9).all() and (P <= hi + 1e-9).all()
+    assert treemesh.chamfer(P, P) == 0.0
+    shifted = P + np.array([0.01, 0, 0])
+    assert 0 < treemesh.chamfer(P, shifted) <= 0.01 + 1e-12
+    nc, abs_nc, flipped = treemesh.normal_consistency(V, F, V, F)
+    assert nc == pytest.approx(1.0) and abs_nc == pytest.approx(1.0) and flipped == 0.0
+    nc_inv, _, flipped_inv = treemesh.normal_consistency(V, F[:, ::-1].copy(), V, F)
+    assert nc_inv == pytest.approx(-1.0) and flipped_inv == 1.0
+    m = treemesh.evaluate(V, F, V, F, points=2000)
+    assert m["chamfer"] == 0.0 and m["nc"] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="non-empty"):
+        treemesh.chamfer(np.zeros((0, 3)), P)
+
+
+def test_generate_with_the_tiny_model(tmp_path):
+    # The tiny reference-layout model, converted to safetensors by the CLI: a hub-style file
+    # loads without flags.
+    st = str(tmp_path / "tiny.safetensors")
+    subprocess.run([CLI, "convert-weights", os.path.join(SRC, "tests", "fixtures", "model", "tiny_reference.pt"), "-o", st],
+                   check=True, capture_output=True)
+    P = treemesh.sample_points(*treemesh.read_mesh(NUT), 512, seed=0).astype(np.float32)
+    V, F, info = treemesh.generate(P, model=st, seed=0, max_steps=40, dtype="fp32", threads=1)
+    assert V.dtype == np.float64 and V.shape[1] == 3 and F.dtype == np.int32 and F.shape[1] == 3
+    assert info["stop_reason"] in ("eos", "max-steps", "max-faces") and 0 < info["steps"] <= 40
+    assert F.size == 0 or F.max() < len(V)
+    # Deterministic for a seed.
+    V2, F2, _ = treemesh.generate(P, model=st, seed=0, max_steps=40, dtype="fp32", threads=1)
+    assert np.array_equal(V, V2) and np.array_equal(F, F2)
+    with pytest.raises(ValueError, match="points must be"):
+        treemesh.generate(P[:, :2], model=st)
+    with pytest.raises(ValueError, match="cannot open"):
+        treemesh.generate(P, model=str(tmp_path / "none.safetensors"))
+    path, source = treemesh.default_model()
+    assert os.path.isfile(path) and source in ("installed default", "source tree default", "$TREEMESH_MODEL")
+
+
+def test_installed_package_imports_and_finds_the_installed_model(tmp_path):
+    build = os.environ.get("TREEMESH_BUILD_DIR")
+    if not build:
+        pytest.skip("TREEMESH_BUILD_DIR is not set (ctest sets it)")
+    prefix = tmp_path / "prefix"
+    subprocess.run(["cmake", "--install", build, "--prefix", str(prefix)], check=True, capture_output=True)
+    inits = list(prefix.glob("lib/python3*/*-packages/treemesh/__init__.py"))
+    assert len(inits) == 1, inits
+    site = str(inits[0].parent.parent)
+    assert any(prefix.glob("lib/python3*/*-packages/treemesh/_core*.so"))
+    # The issue's check, from a folder that is neither the source nor the build tree.
+    code = ("import treemesh, os; t = treemesh.tokenize(*treemesh.read_mesh(os.environ['NUT'])); "
+            "print(treemesh.__file__); print(len(t['decoder']['targets'])); print(treemesh.default_model())")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "TREEMESH_MODEL")}
+    env.update(PYTHONPATH=site, NUT=os.path.abspath(NUT))
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=str(tmp_path),
+                         env=env).stdout.splitlines()
+    assert out[0].startswith(str(prefix))
+    assert out[1] == "1361"  # 2F + 4C + 1 for the nut's 678 faces in one component
+    assert out[2] == repr((str(prefix / "share" / "treemesh" / "models" / "default" / "model.tmw"), "installed default"))

@@ -1,0 +1,144 @@
+// treemesh._torch: mesh generation from a point cloud for Python (treemesh.generate), the
+// one part of the package that needs LibTorch. A separate extension so that `import
+// treemesh` does not load LibTorch (about a second and a few hundred MB); treemesh.generate
+// imports it on first use. Loaded models are kept per (file, dtype), so repeated calls do
+// not reload. Loading and generation run without the GIL.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "treemesh/error.hpp"
+#include "treemesh/mesh/formats/format_table.hpp"
+#include "treemesh/mesh/orient.hpp"
+#include "treemesh/model/generate.hpp"
+#include "treemesh/model/model_weights.hpp"
+#include "treemesh/model/point_input.hpp"
+#include "treemesh/util/install_paths.hpp"
+
+namespace py = pybind11;
+using namespace treemesh;
+
+namespace {
+
+[[noreturn]] void raise(PyObject* type, const std::string& message) {
+  PyErr_SetString(type, message.c_str());
+  throw py::error_already_set();
+}
+
+template <typename T, size_t K>
+py::array_t<T> rows_to_numpy(std::vector<std::array<T, K>>&& v) {
+  auto* owned = new std::vector<std::array<T, K>>(std::move(v));
+  py::capsule free_it(owned, [](void* p) { delete static_cast<std::vector<std::array<T, K>>*>(p); });
+  if (owned->empty()) return py::array_t<T>(std::vector<py::ssize_t>{0, py::ssize_t(K)});
+  return py::array_t<T>({py::ssize_t(owned->size()), py::ssize_t(K)}, owned->front().data(), free_it);
+}
+
+struct Cached {
+  std::mutex run;  // one generation at a time per model (the KV cache is per call, but threads are shared)
+  LoadedModel loaded;
+};
+std::mutex g_cache_mutex;
+std::map<std::pair<std::string, std::string>, std::shared_ptr<Cached>> g_cache;
+
+// The model for `spec` (a file or random:PRESET[:SEED]) in `dtype`, loaded once. [O(file)]
+std::shared_ptr<Cached> model_for(const std::string& spec, const std::string& dtype) {
+  std::lock_guard<std::mutex> lock(g_cache_mutex);
+  auto& slot = g_cache[{spec, dtype}];
+  if (!slot) {
+    auto c = std::make_shared<Cached>();
+    LoadOptions o;
+    o.dtype = dtype == "bf16" ? torch::kBFloat16 : torch::kFloat;
+    c->loaded = load_model_spec(spec, o);
+    slot = c;
+  }
+  return slot;
+}
+
+struct Generated {
+  Mesh mesh;
+  std::string stop_reason;
+  int64_t steps = 0;
+  double seconds = 0;
+  std::string model;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_torch, m) {
+  m.doc() = "treemesh generation (LibTorch); use treemesh.generate";
+
+  m.def(
+      "resolve_model",
+      [](const std::string& given) {
+        try {
+          ModelChoice c = resolve_model(given);
+          return py::make_tuple(c.path, c.source);
+        } catch (const Error& e) {
+          raise(PyExc_ValueError, e.what());
+        }
+      },
+      py::arg("given") = "");
+
+  m.def(
+      "generate",
+      [](const py::handle& points_obj, const std::string& model, uint64_t seed, int64_t max_steps, int64_t max_faces,
+         int top_k, bool greedy, const std::string& dtype, const std::string& up, bool normalize, bool fix, int threads) {
+        auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(points_obj);
+        if (!a || a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) < 1)
+          raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array");
+        std::vector<Point3f> pts(size_t(a.shape(0)));
+        std::memcpy(pts.data(), a.data(), pts.size() * sizeof(Point3f));
+        for (size_t i = 0; i < pts.size(); ++i)
+          for (float c : pts[i])
+            if (!std::isfinite(c)) raise(PyExc_ValueError, "points[" + std::to_string(i) + "] is not finite");
+        if (dtype != "bf16" && dtype != "fp32") raise(PyExc_ValueError, "dtype must be 'bf16' or 'fp32', got '" + dtype + "'");
+        if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
+        std::string message;
+        Generated g;
+        {
+          py::gil_scoped_release release;
+          try {
+            if (threads > 0) init_torch_threads(threads);
+            auto cached = model_for(model, dtype);
+            std::lock_guard<std::mutex> lock(cached->run);
+            LoadedModel& lm = cached->loaded;
+            const UpAxis model_up = lm.config.up, input_up = up.empty() ? model_up : parse_up_axis(up);
+            turn_up(pts, input_up, model_up);
+            if (normalize) normalize_points_for_inference(pts);  // the reference's inference prep
+            auto t = torch::from_blob(pts.data(), {int64_t(pts.size()), 3}, torch::kFloat).clone();
+            GenerateOptions opt;
+            opt.seed = seed;
+            opt.max_steps = max_steps;
+            opt.max_faces = max_faces;
+            opt.sampling.greedy = greedy;
+            if (top_k >= 0) opt.sampling.top_k = top_k;
+            opt.sampling.validate();
+            GenerateResult r = generate_mesh(*lm.model, t, opt);
+            g.mesh = assemble_output(r.mesh);
+            if (fix && !g.mesh.F.empty()) fix_normals(g.mesh);
+            turn_up(g.mesh, model_up, input_up);  // back to the input's up axis
+            g.stop_reason = r.stop_reason;
+            g.steps = r.steps;
+            g.seconds = r.seconds;
+          } catch (const Error& e) {
+            message = e.what();
+          }
+        }
+        if (!message.empty()) raise(PyExc_ValueError, message);
+        py::dict info;
+        info["stop_reason"] = g.stop_reason;
+        info["steps"] = g.steps;
+        info["seconds"] = g.seconds;
+        return py::make_tuple(rows_to_numpy(std::move(g.mesh.V)), rows_to_numpy(std::move(g.mesh.F)), info);
+      },
+      py::arg("points"), py::arg("model"), py::arg("seed") = 0, py::arg("max_steps") = 0, py::arg("max_faces") = 0,
+      py::arg("top_k") = -1, py::arg("greedy") = false, py::arg("dtype") = "bf16", py::arg("up") = "",
+      py::arg("normalize") = true, py::arg("fix_normals") = true, py::arg("threads") = 0);
+}
