@@ -230,3 +230,22 @@ def test_installed_package_imports_and_finds_the_installed_model(tmp_path):
     assert out[0].startswith(str(prefix))
     assert out[1] == "1361"  # 2F + 4C + 1 for the nut's 678 faces in one component
     assert out[2] == repr((str(prefix / "share" / "treemesh" / "models" / "default" / "model.tmw"), "installed default"))
+
+
+def test_generate_releases_the_gil():
+    # The bundled default model (no model given), 150 steps in a thread: the main thread keeps
+    # running meanwhile. Were the GIL held, it would get no turn until generate returned.
+    import threading
+    import time
+    P = treemesh.sample_points(*treemesh.read_mesh(NUT), 2048, seed=0)
+    treemesh.generate(P, max_steps=2, threads=1)  # loads the model outside the timed part
+    res = {}
+    t = threading.Thread(target=lambda: res.update(r=treemesh.generate(P, seed=0, max_steps=150, threads=1)))
+    ticks = 0
+    t.start()
+    while t.is_alive():
+        ticks += 1
+        time.sleep(0.001)
+    V, F, info = res["r"]
+    assert info["steps"] == 150 and info["stop_reason"] == "max-steps"
+    assert ticks >= 20, f"the main thread ran {ticks} times in {info['seconds']:.2f} s of generation"

@@ -48,6 +48,17 @@ TEST(CliScore, ByTargetSplitsTheLossAndMeasuresThePointCloudGain) {
   EXPECT_FALSE(nlohmann::json::parse(one).contains("gain_other_cloud"));  // needs two meshes
 }
 
+// --model X.safetensors: the bundled model's safetensors copy scores exactly as its .tmw
+// (the same weights and config, found by content, no flags).
+TEST(CliScore, SafetensorsModelScoresAsTheTmw) {
+  const std::string nut = test::shared_dir() + "/meshes/objaverse_nut.obj";
+  const std::string st = test::fixtures_dir() + "/../../models/default/model.safetensors";
+  std::string a, b;
+  ASSERT_EQ(test::run(test::cli() + " score " + nut + " --model " + kModel + " --json", &a), 0) << a;
+  ASSERT_EQ(test::run(test::cli() + " score " + nut + " --model " + st + " --json", &b), 0) << b;
+  EXPECT_EQ(nlohmann::json::parse(a)["nll_per_position"], nlohmann::json::parse(b)["nll_per_position"]);
+}
+
 TEST(CliScore, BadCallsAreOneLineErrors) {
   std::string out;
   EXPECT_NE(test::run(test::cli() + " score --model " + kModel + " 2>&1", &out), 0);
