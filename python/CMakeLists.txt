@@ -35,8 +35,8 @@ endif()
 # Installed into the interpreter's site-packages under the prefix of *this* install (cmake
 # --install --prefix P may differ from CMAKE_INSTALL_PREFIX), so the folder is found at
 # install time (install_package.cmake): TREEMESH_PYTHON_INSTALL_DIR (relative to the
-# prefix) when set, else the first of the interpreter's user site, its site folders and the
-# posix_prefix scheme's that lies under the prefix.
+# prefix) when set, else the one of the interpreter's site folders (user site included) that
+# lies under the prefix, the closest to it, else the posix_prefix scheme's folder there.
 set(TREEMESH_PYTHON_INSTALL_DIR "" CACHE STRING "site-packages relative to the install prefix (default: found at install time)")
 set(extensions $<TARGET_FILE:_core>)
 if(TARGET _torch)
