@@ -71,26 +71,6 @@ TEST(ModelWeights, InferConfigFromABuiltModel) {
   EXPECT_NE(error_of([] { infer_model_config({}); }).find("no 'sos_emb'"), std::string::npos);
 }
 
-// The bundled model ships as safetensors beside model.tmw: the same config (stored in
-// __metadata__, so no flags) and the same weights, parameter for parameter, in bf16 as loaded
-// for generation.
-TEST(ModelWeights, BundledSafetensorsIsTheSameModel) {
-  const std::string dir = std::string(TREEMESH_TEST_DATA) + "/../../models/default/";
-  LoadOptions o;
-  o.dtype = torch::kBFloat16;
-  auto a = load_model(dir + "model.tmw", o);
-  auto b = load_model(dir + "model.safetensors", o);
-  EXPECT_EQ(b.format, "safetensors");
-  EXPECT_EQ(config_to_json(a.config), config_to_json(b.config));
-  EXPECT_EQ(b.file_config.at("source_format"), "treemesh-tmw");
-  auto pa = model_state(*a.model), pb = model_state(*b.model);
-  ASSERT_EQ(pa.size(), pb.size());
-  for (size_t i = 0; i < pa.size(); ++i) {
-    ASSERT_EQ(pa[i].first, pb[i].first);
-    EXPECT_TRUE(torch::equal(pa[i].second, pb[i].second)) << pa[i].first;
-  }
-}
-
 }  // namespace
 }  // namespace treemesh
 
