@@ -2,8 +2,10 @@
 bad input, the CLI's counts, and a generation with the tiny test model. Run by ctest
 (python.pytest) with PYTHONPATH=BUILD/python; TREEMESH_SOURCE_DIR and TREEMESH_CLI say where
 the data and the CLI are."""
+import importlib.util
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -16,6 +18,8 @@ SRC = os.environ.get("TREEMESH_SOURCE_DIR", os.path.join(os.path.dirname(__file_
 SHARED = os.path.join(SRC, "..", "shared")
 CLI = os.environ.get("TREEMESH_CLI", "treemesh")
 NUT = os.path.join(SRC, "examples", "objaverse_nut.obj")
+# A build without LibTorch (TREEMESH_WITH_TORCH=OFF) has no generation extension.
+needs_torch = pytest.mark.skipif(importlib.util.find_spec("treemesh._torch") is None, reason="no treemesh._torch in this build")
 
 
 def golden(name):
@@ -188,6 +192,7 @@ def test_sampling_and_metrics():
         treemesh.chamfer(np.zeros((0, 3)), P)
 
 
+@needs_torch
 def test_generate_with_the_tiny_model(tmp_path):
     # The tiny reference-layout model, converted to safetensors by the CLI: a hub-style file
     # loads without flags.
@@ -211,20 +216,24 @@ def test_generate_with_the_tiny_model(tmp_path):
 
 
 def test_installed_package_imports_and_finds_the_installed_model(tmp_path):
+    # The README's install, `cmake --install build --prefix ~/.local`, with HOME a fresh folder:
+    # the package lands in that user's site-packages and imports with no PYTHONPATH.
     build = os.environ.get("TREEMESH_BUILD_DIR")
     if not build:
         pytest.skip("TREEMESH_BUILD_DIR is not set (ctest sets it)")
-    prefix = tmp_path / "prefix"
-    subprocess.run(["cmake", "--install", build, "--prefix", str(prefix)], check=True, capture_output=True)
-    inits = list(prefix.glob("lib/python3*/*-packages/treemesh/__init__.py"))
-    assert len(inits) == 1, inits
-    site = str(inits[0].parent.parent)
-    assert any(prefix.glob("lib/python3*/*-packages/treemesh/_core*.so"))
+    with open(os.path.join(build, "CMakeCache.txt")) as f:
+        if re.search(r"^TREEMESH_PYTHON_INSTALL_DIR:STRING=.+$", f.read(), re.M):
+            pytest.skip("TREEMESH_PYTHON_INSTALL_DIR is set: the package goes where it says")
+    home = tmp_path / "home"
+    home.mkdir()
+    prefix = home / ".local"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "TREEMESH_MODEL", "PYTHONNOUSERSITE")}
+    env.update(HOME=str(home), NUT=os.path.abspath(NUT))
+    subprocess.run(["cmake", "--install", build, "--prefix", str(prefix)], check=True, capture_output=True, env=env)
+    assert any(prefix.glob("lib/python3*/site-packages/treemesh/_core*.so"))
     # The issue's check, from a folder that is neither the source nor the build tree.
     code = ("import treemesh, os; t = treemesh.tokenize(*treemesh.read_mesh(os.environ['NUT'])); "
             "print(treemesh.__file__); print(len(t['decoder']['targets'])); print(treemesh.default_model())")
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "TREEMESH_MODEL")}
-    env.update(PYTHONPATH=site, NUT=os.path.abspath(NUT))
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=str(tmp_path),
                          env=env).stdout.splitlines()
     assert out[0].startswith(str(prefix))
@@ -232,6 +241,7 @@ def test_installed_package_imports_and_finds_the_installed_model(tmp_path):
     assert out[2] == repr((str(prefix / "share" / "treemesh" / "models" / "default" / "model.tmw"), "installed default"))
 
 
+@needs_torch
 def test_generate_releases_the_gil():
     # The bundled default model (no model given), 150 steps in a thread: the main thread keeps
     # running meanwhile. Were the GIL held, it would get no turn until generate returned.

@@ -27,6 +27,16 @@ __all__ = [
 ]
 
 
+def _torch_module():
+    """The generation extension, loaded (with LibTorch) on first use."""
+    try:
+        from . import _torch
+    except ImportError as e:
+        raise ImportError("treemesh.generate needs the LibTorch part of treemesh, which this build does not have "
+                          f"(built with TREEMESH_WITH_TORCH=OFF?): {e}") from e
+    return _torch
+
+
 def default_model():
     """The weights file generate() uses when given no model, and how it was chosen.
 
@@ -40,8 +50,7 @@ def default_model():
         installed = _os.path.normpath(_os.path.join(here, _paths.INSTALLED_SHARE_RELATIVE, "models", "default", "model.tmw"))
         if _os.path.isfile(installed):
             return installed, "installed default"
-    from . import _torch
-    return _torch.resolve_model("")
+    return _torch_module().resolve_model("")
 
 
 def generate(points, model=None, seed=0, max_steps=0, max_faces=0, top_k=None, greedy=False,
@@ -57,7 +66,7 @@ def generate(points, model=None, seed=0, max_steps=0, max_faces=0, top_k=None, g
     Returns (V float64 #V by 3, F int32 #F by 3, info) where info holds stop_reason ("eos",
     "max-steps", "max-faces", ...), steps and seconds.
     """
-    from . import _torch  # LibTorch is loaded here, not at import
+    _torch = _torch_module()  # LibTorch is loaded here, not at import
     if model is None:
         model = default_model()[0]
     return _torch.generate(points, str(model), seed=seed, max_steps=max_steps, max_faces=max_faces,
