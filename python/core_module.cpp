@@ -8,7 +8,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -30,8 +32,7 @@ using namespace treemesh;
 namespace {
 
 // A C++ vector of fixed-size rows handed to numpy without a copy: the vector moves into a
-// heap object that a capsule deletes when the array dies. Shape (rows, K), or (rows,) when
-// K is 0 (a vector of scalars). [O(1)]
+// heap object that a capsule deletes when the array dies. Shape (rows, K). [O(1)]
 template <typename T, size_t K>
 py::array_t<T> rows_to_numpy(std::vector<std::array<T, K>>&& v) {
   static_assert(sizeof(std::array<T, K>) == K * sizeof(T), "rows must be packed");
@@ -41,6 +42,7 @@ py::array_t<T> rows_to_numpy(std::vector<std::array<T, K>>&& v) {
   if (!data) return py::array_t<T>(std::vector<py::ssize_t>{0, py::ssize_t(K)});
   return py::array_t<T>({py::ssize_t(owned->size()), py::ssize_t(K)}, data, free_it);
 }
+// The same for a vector of scalars: shape (n,). [O(1)]
 template <typename T>
 py::array_t<T> to_numpy(std::vector<T>&& v) {
   auto* owned = new std::vector<T>(std::move(v));
@@ -49,6 +51,7 @@ py::array_t<T> to_numpy(std::vector<T>&& v) {
   return py::array_t<T>({py::ssize_t(owned->size())}, owned->data(), free_it);
 }
 
+// Raises the Python exception `type` with treemesh's message (the GIL must be held). [O(1)]
 [[noreturn]] void raise(PyObject* type, const std::string& message) {
   PyErr_SetString(type, message.c_str());
   throw py::error_already_set();
@@ -111,6 +114,7 @@ std::vector<std::array<int32_t, K>> int_rows(const py::handle& obj, const char* 
   return out;
 }
 
+// A one-dimensional integer array as int32, each value range-checked. [O(n)]
 std::vector<int32_t> int_vector(const py::handle& obj, const char* what) {
   py::array raw = py::array::ensure(obj);
   if (!raw) raise(PyExc_ValueError, std::string(what) + ": not an array");
@@ -129,6 +133,7 @@ std::vector<int32_t> int_vector(const py::handle& obj, const char* what) {
   return out;
 }
 
+// V (#V by 3 floats) and F (#F by 3 integers) as a Mesh; not yet validated. [O(V + F)]
 Mesh mesh_of(const py::handle& V, const py::handle& F) {
   Mesh m;
   m.V = vec3_rows(V, "V");
@@ -136,12 +141,13 @@ Mesh mesh_of(const py::handle& V, const py::handle& F) {
   return m;
 }
 
-// True when V holds integers: a mesh already on the quantization grid.
+// True when V holds integers: a mesh already on the quantization grid. [O(1)]
 bool is_integer_array(const py::handle& V) {
   py::array a = py::array::ensure(V);
   return a && (a.dtype().kind() == 'i' || a.dtype().kind() == 'u');
 }
 
+// The `normalize` argument: True / "training", "inference", False / "none". [O(1)]
 NormalizeMode normalize_mode(const py::object& normalize) {
   if (py::isinstance<py::bool_>(normalize)) return normalize.cast<bool>() ? NormalizeMode::Training : NormalizeMode::None;
   if (py::isinstance<py::str>(normalize)) {
@@ -194,6 +200,8 @@ Prepared prepare_core(Mesh m, std::vector<IVec3> grid, bool on_grid, int bits, N
   return p;
 }
 
+// prepare_core on Python arguments: converted with the GIL, prepared without it.
+// [O(V log V + F log F)]
 Prepared prepare_from_python(const py::handle& V, const py::handle& F, int bits, const py::object& normalize) {
   const bool on_grid = is_integer_array(V);
   Mesh m;
@@ -209,6 +217,7 @@ Prepared prepare_from_python(const py::handle& V, const py::handle& F, int bits,
                      [&] { return prepare_core(std::move(m), std::move(grid), on_grid, bits, mode); });
 }
 
+// What `treemesh inspect --json` reports about the preparation, as a dict. [O(issues)]
 py::dict report_dict(const Prepared& p) {
   py::dict removed;
   removed["merged_vertices"] = p.report.merged_vertices;
@@ -230,6 +239,7 @@ py::dict report_dict(const Prepared& p) {
   return r;
 }
 
+// {'inputs': n by 2, 'targets': n}, the vectors moved into numpy. [O(1)]
 py::dict sequence_dict(DecoderSequence&& s) {
   py::dict d;
   d["inputs"] = rows_to_numpy(std::move(s.inputs));

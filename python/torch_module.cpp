@@ -27,11 +27,13 @@ using namespace treemesh;
 
 namespace {
 
+// Raises the Python exception `type` with treemesh's message (the GIL must be held). [O(1)]
 [[noreturn]] void raise(PyObject* type, const std::string& message) {
   PyErr_SetString(type, message.c_str());
   throw py::error_already_set();
 }
 
+// Rows handed to numpy without a copy (as in core_module.cpp). [O(1)]
 template <typename T, size_t K>
 py::array_t<T> rows_to_numpy(std::vector<std::array<T, K>>&& v) {
   auto* owned = new std::vector<std::array<T, K>>(std::move(v));

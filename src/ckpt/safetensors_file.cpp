@@ -31,6 +31,8 @@ constexpr DTypeName kNames[] = {
     {DType::UInt8, "U8"},    {DType::Bool, "BOOL"},
 };
 
+// Reads exactly n bytes at offset (short reads and EINTR retried); false at the end of the
+// file or on an error. [O(n)]
 bool pread_all(int fd, uint64_t offset, void* dst, size_t n) {
   auto* p = static_cast<unsigned char*>(dst);
   while (n > 0) {
@@ -44,7 +46,8 @@ bool pread_all(int fd, uint64_t offset, void* dst, size_t n) {
   return true;
 }
 
-// A header number that must be a non-negative integer (JSON allows 1e3, -1, 2.5). [O(1)]
+// A header number that must be a non-negative integer (JSON also has -1, 2.5 and 1e3, and a
+// negative or fractional offset must not be cast into a valid-looking one). [O(1)]
 uint64_t header_uint(const nlohmann::json& v, const std::string& path, const std::string& name, const char* field) {
   if (v.is_number_unsigned()) return v.get<uint64_t>();
   if (v.is_number_integer() && v.get<int64_t>() >= 0) return static_cast<uint64_t>(v.get<int64_t>());
