@@ -1,4 +1,4 @@
-// treemesh convert-weights IN -o OUT.{tmw,safetensors} [--dtype keep|fp32|bf16|fp16]: any
+// treemesh convert-weights IN -o OUT.{tmw,safetensors} [--dtype keep|fp32|bf16|fp16|int8]: any
 // weights file (PyTorch checkpoint, .tmw, safetensors) -> .tmw or safetensors (by OUT's
 // extension), one tensor at a time (peak memory: the largest tensor, twice when
 // converting), checked against the reference layout, written atomically. The PointEmbed
@@ -19,6 +19,7 @@
 #include "command.hpp"
 #include "treemesh/util/printable.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
@@ -53,21 +54,29 @@ int run(const Options& o) {
     // Every weight of the model is a float: an integer or bool tensor under a weight's name
     // would be written and then refused by every loader.
     for (const auto& t : src.tensors())
-      if (!dtype_is_floating(t.dtype))
+      if (!dtype_is_floating(t.dtype) && !src.int8_scale(t))
         fail("{}: tensor '{}' is {}, not a floating-point weight", o.input, printable(t.name, 200), dtype_name(t.dtype));
   }
-  const bool keep = o.dtype == "keep";
-  const DType target = keep ? DType::Float32 : dtype_from_name(o.dtype);
-  if (!keep && !dtype_is_floating(target)) fail("--dtype must be keep, fp32, bf16 or fp16");
+  const bool keep = o.dtype == "keep", to_int8 = o.dtype == "int8";
+  // int8: the decode weights as int8 with per-row scales, every other float as bf16 (the
+  // dtype int8 decoding runs in)
+  const DType target = keep ? DType::Float32 : to_int8 ? DType::BFloat16 : dtype_from_name(o.dtype);
+  if (!keep && !dtype_is_floating(target)) fail("--dtype must be keep, fp32, bf16, fp16 or int8");
 
+  // Each source tensor becomes one output tensor, or two (int8 weights and their scale).
   std::vector<WeightsTensor> table;
+  std::vector<bool> as_int8;  // per source tensor
   uint64_t in_bytes = 0;
   for (const auto& t : src.tensors()) {
+    const bool q = src.int8_scale(t) ? (keep || to_int8) : to_int8 && int8_quantizable(t.name, t.shape);
+    as_int8.push_back(q);
     WeightsTensor w;
     w.name = t.name;
     w.shape = t.shape;
-    w.dtype = stored_dtype(t.name, t.dtype, keep ? t.dtype : target);
+    w.dtype = q ? DType::Int8 : stored_dtype(t.name, src.int8_scale(t) ? DType::BFloat16 : t.dtype, keep ? t.dtype : target);
+    if (src.int8_scale(t) && !q) w.dtype = keep ? DType::BFloat16 : target;
     table.push_back(std::move(w));
+    if (q) table.push_back({int8_scale_name(t.name), DType::Float32, {t.shape[0]}});
     in_bytes += t.bytes();
   }
   nlohmann::json config = src.config();
@@ -76,7 +85,13 @@ int run(const Options& o) {
   config["model_config"] = nlohmann::json::parse(config_to_json(cfg));
   config["converted_from"] = std::filesystem::path(o.input).filename().string();
   config["source_format"] = src.format_name();
-  if (!keep) config["dtype"] = dtype_name(target);
+  if (!keep) config["dtype"] = to_int8 ? "int8" : dtype_name(target);
+  if (to_int8 || (keep && src.has_int8_weights()))
+    config["quantization"] = {{"method", "int8, one symmetric scale per output row"},
+                              {"scale_suffix", int8_scale_name("")},
+                              {"floats", "bfloat16"}};
+  else
+    config.erase("quantization");
 
   // One writer or the other, fed the same tensors in the same order.
   std::optional<WeightsWriter> tmw_out;
@@ -94,16 +109,35 @@ int run(const Options& o) {
   int last_pct = -1;
   std::vector<unsigned char> buf;
   const std::vector<float> exact_basis = point_embed_basis();
-  for (size_t i = 0; i < src.tensors().size(); ++i) {
+  auto write = [&](const void* p, size_t n) {
+    if (st_out) st_out->write_next(p, n);
+    else tmw_out->write_next(p, n);
+  };
+  for (size_t i = 0, out_i = 0; i < src.tensors().size(); ++i) {
     const SourceTensor& t = src.tensors()[i];
-    const WeightsTensor& w = table[i];
+    const WeightsTensor& w = table[out_i];
+    out_i += as_int8[i] ? 2 : 1;
     buf.resize(size_t(shape_numel(w.shape)) * size_t(dtype_size(w.dtype)));
-    if (t.name == kPointEmbedBasisKey && w.dtype == DType::Float32 && buf.size() == exact_basis.size() * sizeof(float))
+    if (as_int8[i]) {  // int8 weights, then their scales
+      const int64_t rows = t.shape[0], cols = t.shape[1];
+      std::vector<float> scale(static_cast<size_t>(rows));
+      if (const SourceTensor* sc = src.int8_scale(t)) {  // already int8: copied as stored
+        src.read(t, buf.data(), buf.size());
+        src.read(*sc, scale.data(), scale.size() * sizeof(float));
+      } else {
+        std::vector<uint16_t> bf16(size_t(rows * cols));
+        src.read_as(t, DType::BFloat16, bf16.data(), bf16.size() * 2);
+        quantize_rows_int8(bf16.data(), rows, cols, reinterpret_cast<int8_t*>(buf.data()), scale.data());
+      }
+      write(buf.data(), buf.size());
+      write(scale.data(), scale.size() * sizeof(float));
+    } else if (t.name == kPointEmbedBasisKey && w.dtype == DType::Float32 && buf.size() == exact_basis.size() * sizeof(float)) {
       std::memcpy(buf.data(), exact_basis.data(), buf.size());  // the fixed values, not a narrowed copy
-    else
+      write(buf.data(), buf.size());
+    } else {
       src.read_as(t, w.dtype, buf.data(), buf.size());
-    if (st_out) st_out->write_next(buf.data(), buf.size());
-    else tmw_out->write_next(buf.data(), buf.size());
+      write(buf.data(), buf.size());
+    }
     done_bytes += t.bytes();
     const int pct = in_bytes ? static_cast<int>(100 * done_bytes / in_bytes) : 100;
     if (tty || pct / 10 != last_pct / 10 || i + 1 == src.tensors().size()) {
@@ -117,7 +151,8 @@ int run(const Options& o) {
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (tty) std::fprintf(stderr, "\n");
   std::printf("wrote %s: %zu tensors, %s, %s, %.2f s\n", o.output.c_str(), table.size(), describe(cfg).c_str(),
-              keep ? "dtypes kept" : dtype_name(target), secs);
+              keep ? "dtypes kept" : to_int8 ? "int8 decode weights with per-row scales, bf16 elsewhere" : dtype_name(target),
+              secs);
   return 0;
 }
 
@@ -128,8 +163,10 @@ const bool registered = treemesh::cli::add_command(
       sub.add_option("input", o->input, "Checkpoint (.pt from torch.save, state dict under 'model'), .tmw or .safetensors")
           ->required()->check(CLI::ExistingFile);
       sub.add_option("-o,--output", o->output, "Output .tmw or .safetensors file (by its extension; written atomically)")->required();
-      sub.add_option("--dtype", o->dtype, "Floating-point dtype of the output: keep, fp32, bf16 or fp16")
-          ->check(CLI::IsMember({"keep", "fp32", "bf16", "fp16"}));
+      sub.add_option("--dtype", o->dtype,
+                     "dtype of the output: keep, fp32, bf16, fp16, or int8 (the weights a decode step reads as int8 "
+                     "with one scale per output row, NAME_scale; bf16 elsewhere; loads as generate --dtype int8 runs)")
+          ->check(CLI::IsMember({"keep", "fp32", "bf16", "fp16", "int8"}));
       sub.add_flag("--no-check", o->no_check, "Skip the check against the reference state-dict layout");
       return [o] { return run(*o); };
     });

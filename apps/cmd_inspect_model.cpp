@@ -34,9 +34,14 @@ int run(const Options& o) {
   std::map<std::string, std::pair<int64_t, int64_t>> groups;  // module -> (tensors, elements)
   int64_t params = 0, elements = 0;
   uint64_t bytes = 0;
+  int64_t int8_tensors = 0;
   for (const auto& t : src.tensors()) {
     const int64_t n = t.numel();
     dtypes[dtype_name(t.dtype)] += n;
+    if (const SourceTensor* sc = src.int8_scale(t)) {  // its scales: stored, not parameters
+      ++int8_tensors;
+      bytes += sc->bytes();
+    }
     auto& g = groups[t.name.substr(0, t.name.find('.'))];
     g.first += 1;
     g.second += n;
@@ -49,6 +54,7 @@ int run(const Options& o) {
   j["elements"] = elements;  // every stored value, the basis included
   j["tensor_bytes"] = bytes;
   j["dtypes"] = dtypes;
+  j["int8_weight_tensors"] = int8_tensors;  // each with a float32 NAME_scale, one per output row
   for (const auto& [name, g] : groups) j["groups"][name] = {{"tensors", g.first}, {"elements", g.second}};
   if (const TorchCheckpoint* pt = src.torch_checkpoint()) j["top_level"] = pt->top_level_summary();
   if (const WeightsFile* w = src.weights_file()) {
@@ -101,6 +107,9 @@ int run(const Options& o) {
                 static_cast<long long>(elements - params));
     std::printf("dtypes     ");
     for (const auto& [name, n] : dtypes) std::printf(" %s: %lld", name.c_str(), static_cast<long long>(n));
+    if (int8_tensors > 0)
+      std::printf("\nint8        %lld weight tensors, each with one float32 scale per output row (NAME_scale)",
+                  static_cast<long long>(int8_tensors));
     std::printf("\ngroups\n");
     for (const auto& [name, g] : groups)
       std::printf("  %-12s %4lld tensors %12lld elements\n", printable(name, 200).c_str(), static_cast<long long>(g.first),

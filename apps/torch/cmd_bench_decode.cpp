@@ -77,6 +77,26 @@ double measure_gemv(int64_t n) {
   return best;
 }
 
+// The int8 GEMV kernel alone on the same shape (256 MiB of int8 weights plus one fp32 scale
+// per row): weight bytes / s, best of 4. [O(size)]
+double measure_gemv_int8(int64_t n) {
+  if (!gemv_available_bf16()) return 0;
+  const int64_t in = 1024, out = 256 * 1024;
+  auto W = torch::randint(-127, 128, {out, in}, torch::kInt8), scale = torch::rand({out});
+  auto x = torch::randn({n, in}).to(torch::kBFloat16), y = torch::empty({n, out}, x.options());
+  const GemvInt8Part part{W.data_ptr<int8_t>(), scale.data_ptr<float>(), nullptr, y.data_ptr(), out};
+  const RowSplitter split = [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
+    split_rows_openmp(rows, at::get_num_threads(), 8, ctx, body);
+  };
+  double best = 0;
+  for (int r = 0; r < 4; ++r) {
+    auto t = Clock::now();
+    gemv_int8_parts(&part, 1, reinterpret_cast<const uint16_t*>(x.data_ptr()), in, split, n);
+    best = std::max(best, double(W.numel() + out * 4) / seconds_since(t));
+  }
+  return best;
+}
+
 // Bytes of the weights one decode step reads: decoder, input embedding, three heads.
 int64_t step_weight_bytes(TreeMeshGPTImpl& m) {
   int64_t b = 0;
@@ -233,6 +253,8 @@ int run_bench(const BenchArgs& a) {
   if (dev.is_cpu() && fast_gemv_enabled()) {
     out["gemv_GBps"] = measure_gemv(1) / 1e9;
     if (N > 1) out["gemv_batch_GBps"] = measure_gemv(N) / 1e9;
+    if (a.int8) out["gemv_int8_GBps"] = measure_gemv_int8(1) / 1e9;
+    if (a.int8 && N > 1) out["gemv_int8_batch_GBps"] = measure_gemv_int8(N) / 1e9;
   }
   out["bandwidth_copy_GBps"] = bw.copy / 1e9;
   out["bandwidth_triad_GBps"] = bw.triad / 1e9;
@@ -272,6 +294,13 @@ int run_bench(const BenchArgs& a) {
                   out["gemv_GBps"].get<double>(), 100 * out["gemv_GBps"].get<double>() * 1e9 / bw.read);
       if (out.contains("gemv_batch_GBps"))
         std::printf("; %lld inputs at once: %.1f GB/s", (long long)N, out["gemv_batch_GBps"].get<double>());
+      std::printf("\n");
+    }
+    if (out.contains("gemv_int8_GBps")) {
+      std::printf("int8 GEMV kernel alone (256 MiB of int8 weights): %.1f GB/s = %.0f%% of the best plain read",
+                  out["gemv_int8_GBps"].get<double>(), 100 * out["gemv_int8_GBps"].get<double>() * 1e9 / bw.read);
+      if (out.contains("gemv_int8_batch_GBps"))
+        std::printf("; %lld inputs at once: %.1f GB/s", (long long)N, out["gemv_int8_batch_GBps"].get<double>());
       std::printf("\n");
     }
     for (auto& w : out["windows"]) {

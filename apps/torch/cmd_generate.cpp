@@ -233,6 +233,7 @@ int run_generate(GenerateArgs a) {
   const std::vector<Job> jobs = plan_jobs(a);
   std::string model_file;
   auto loaded = load_cli_model(a.model, a.quiet, &model_file);
+  a.model.dtype = decode_dtype(a.model, loaded);  // the settings record what decoding runs
   std::error_code ec;
   const std::string model_hash = fs::is_regular_file(model_file, ec) ? sha256_file(model_file) : "";
   PointInputOptions pin;

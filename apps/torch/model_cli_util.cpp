@@ -27,7 +27,8 @@ void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& default_d
   sub.add_option("--device", a.device, "cpu or cuda[:N]")->capture_default_str();
   sub.add_option("--dtype", a.dtype,
                  "weights dtype for inference: bf16, fp32, or int8 (bf16 with int8 decode weights, one scale per "
-                 "row: half the bytes a decode step reads; CPU with AVX512-BF16)")
+                 "row: half the bytes a decode step reads; CPU with AVX512-BF16). An int8 weights file "
+                 "(convert-weights --dtype int8) decodes as int8 in bf16 too; fp32 runs its dequantized weights")
       ->check(CLI::IsMember({"bf16", "fp32", "int8"}))
       ->capture_default_str();
   add_threads_option(sub, a.threads);
@@ -43,7 +44,14 @@ LoadedModel load_cli_model(const ModelArgs& a, bool quiet, std::string* chosen) 
   if (chosen) *chosen = choice.path;
   LoadedModel loaded = load_model_spec(choice.path, o);
   if (a.dtype == "int8") quantize_for_decoding(*loaded.model);
+  if (!quiet && loaded.int8_tensors > 0)
+    std::fprintf(stderr, "model: %lld int8 weight tensors from the file decode as int8 (per-row scales)\n",
+                 (long long)loaded.int8_tensors);
   return loaded;
+}
+
+std::string decode_dtype(const ModelArgs& a, const LoadedModel& m) {
+  return a.dtype == "bf16" && m.int8_tensors > 0 ? "int8" : a.dtype;
 }
 
 }  // namespace treemesh::cli

@@ -26,5 +26,8 @@ void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& default_d
 // chosen to stderr once ("model: PATH (installed default)") unless quiet, sets the threads
 // and loads it; `chosen`, when given, receives the resolved file. Throws Error.
 LoadedModel load_cli_model(const ModelArgs& a, bool quiet = false, std::string* chosen = nullptr);
+// The dtype decoding runs: --dtype, except "int8" for an int8 weights file loaded as bf16
+// (its int8 weights decode as stored). [O(1)]
+std::string decode_dtype(const ModelArgs& a, const LoadedModel& m);
 
 }  // namespace treemesh::cli

@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include "treemesh/error.hpp"
+#include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/torch_checkpoint.hpp"
 #include "treemesh/util/json_limits.hpp"
@@ -26,8 +27,37 @@ struct WeightsSource::Impl {
   nlohmann::json st_config = nlohmann::json::object();  // parsed __metadata__ treemesh_config
   std::vector<SourceTensor> tensors;
   std::unordered_map<std::string, size_t> by_name;
+  std::unordered_map<std::string, SourceTensor> int8_scales;  // int8 weight name -> its scale
   nlohmann::json empty_config = nlohmann::json::object();
 };
+
+namespace {
+// An int8 weight NAME [out, in] and NAME_scale float32 [out] (int8_weights.hpp) become one
+// entry: NAME, int8, with its scale kept aside; a scale of the wrong dtype or shape is an
+// error. A _scale without an int8 partner stays a tensor (the layout check names it).
+void pair_int8_scales(const std::string& path, std::vector<SourceTensor>& tensors,
+                      std::unordered_map<std::string, SourceTensor>& scales) {
+  std::unordered_map<std::string, const SourceTensor*> all;
+  for (const auto& t : tensors) all.emplace(t.name, &t);
+  std::unordered_map<std::string, bool> is_scale;
+  for (const auto& t : tensors) {
+    if (t.dtype != DType::Int8) continue;
+    auto it = all.find(int8_scale_name(t.name));
+    if (it == all.end()) continue;  // a bare int8 tensor: no loader converts it
+    const SourceTensor& sc = *it->second;
+    if (t.shape.size() != 2 || sc.dtype != DType::Float32 || sc.shape != std::vector<int64_t>{t.shape[0]})
+      fail("{}: '{}' (the scale of int8 weights '{}' {}) is {} {}, expected float32 [{}]", path, sc.name, t.name,
+           shape_string(t.shape), dtype_name(sc.dtype), shape_string(sc.shape), t.shape.size() == 2 ? t.shape[0] : 0);
+    scales.emplace(t.name, sc);
+    is_scale[sc.name] = true;
+  }
+  if (is_scale.empty()) return;
+  std::vector<SourceTensor> kept;
+  for (auto& t : tensors)
+    if (!is_scale.count(t.name)) kept.push_back(std::move(t));
+  tensors = std::move(kept);
+}
+}  // namespace
 
 WeightsSource::WeightsSource() = default;
 WeightsSource::WeightsSource(WeightsSource&&) noexcept = default;
@@ -64,6 +94,7 @@ WeightsSource WeightsSource::open(const std::string& path) {
   } else {
     fail("{}: not a weights file (neither a .tmw, a PyTorch zip checkpoint nor safetensors)", path);
   }
+  pair_int8_scales(path, impl->tensors, impl->int8_scales);
   for (size_t i = 0; i < impl->tensors.size(); ++i) impl->by_name.emplace(impl->tensors[i].name, i);
   WeightsSource s;
   s.impl_ = std::move(impl);
@@ -94,6 +125,12 @@ const SourceTensor* WeightsSource::find(const std::string& name) const {
   auto it = impl_->by_name.find(name);
   return it == impl_->by_name.end() ? nullptr : &impl_->tensors[it->second];
 }
+
+const SourceTensor* WeightsSource::int8_scale(const SourceTensor& t) const {
+  auto it = impl_->int8_scales.find(t.name);
+  return it == impl_->int8_scales.end() ? nullptr : &it->second;
+}
+bool WeightsSource::has_int8_weights() const { return !impl_->int8_scales.empty(); }
 
 std::vector<NamedShape> WeightsSource::named_shapes() const {
   std::vector<NamedShape> out;
@@ -154,6 +191,14 @@ void WeightsSource::read_as(const SourceTensor& t, DType to, void* dst, size_t b
          n * static_cast<size_t>(dtype_size(to)), bytes);
   if (to == t.dtype) {
     read(t, dst, bytes);
+    return;
+  }
+  if (const SourceTensor* sc = int8_scale(t); sc && dtype_is_floating(to)) {
+    std::vector<int8_t> q(n);
+    std::vector<float> scale(static_cast<size_t>(sc->numel()));
+    read(t, q.data(), q.size());
+    read(*sc, scale.data(), scale.size() * sizeof(float));
+    dequantize_rows_int8(q.data(), scale.data(), t.shape[0], t.shape[1], to, dst);
     return;
   }
   if (!dtype_is_floating(t.dtype) || !dtype_is_floating(to))

@@ -658,18 +658,6 @@ void gemv_int8_parts(const GemvInt8Part* parts, int count, const uint16_t* x, in
   split(rows, &j, int8_parts_rows);
 }
 
-void quantize_rows_int8(const uint16_t* W, int64_t out, int64_t in, int8_t* Wq, float* scale) {
-  for (int64_t r = 0; r < out; ++r) {
-    const uint16_t* w = W + r * in;
-    float amax = 0;
-    for (int64_t i = 0; i < in; ++i) amax = std::max(amax, std::abs(bf16_to_float(w[i])));
-    const float s = amax > 0 ? amax / 127.f : 1.f;
-    scale[r] = s;
-    for (int64_t i = 0; i < in; ++i)
-      Wq[r * in + i] = int8_t(std::clamp(std::nearbyint(bf16_to_float(w[i]) / s), -127.f, 127.f));
-  }
-}
-
 void split_rows_openmp(int64_t rows, int threads, int64_t align, void* ctx, RowBody body) {
 #ifdef _OPENMP
   if (threads > 1 && rows >= 2 * align && !omp_in_parallel()) {

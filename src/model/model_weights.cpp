@@ -9,6 +9,7 @@
 #include "treemesh/ckpt/weights_file.hpp"
 #include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/weights_source.hpp"
+#include "treemesh/model/gemv.hpp"
 #include "treemesh/version.hpp"
 
 namespace treemesh {
@@ -60,12 +61,25 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
   out.model->to_dtype(opt.dtype);
   std::map<std::string, torch::Tensor> dst;
   for (auto& [k, t] : model_state(*out.model)) dst[k] = t;
+  // int8 weights decode with the int8 kernel as stored when the model runs in bf16 on a CPU
+  // that has it; otherwise (fp32, another device) the model holds their dequantized values.
+  const bool int8_decode = src.has_int8_weights() && opt.dtype == torch::kBFloat16 &&
+                           opt.device == torch::Device(torch::kCPU) && gemv_available_bf16();
   for (auto& rec : src.tensors()) {
     if (rec.name == kPointEmbedBasisKey) continue;  // the model already holds the exact values
     torch::Tensor& p = dst.at(rec.name);
-    if (!dtype_is_floating(rec.dtype)) fail("{}: tensor {} has non-floating dtype {}", path, rec.name, dtype_name(rec.dtype));
+    const SourceTensor* scale = src.int8_scale(rec);
+    if (!dtype_is_floating(rec.dtype) && !scale)
+      fail("{}: tensor {} has non-floating dtype {}", path, rec.name, dtype_name(rec.dtype));
     // one tensor at a time, converted while copying straight into the parameter
     src.read_as(rec, file_dtype(p.scalar_type()), p.data_ptr(), size_t(p.numel()) * p.element_size());
+    if (scale && int8_decode) {
+      auto Wq = torch::empty(p.sizes(), torch::kInt8), s = torch::empty({p.size(0)}, torch::kFloat);
+      src.read(rec, Wq.data_ptr(), size_t(Wq.numel()));
+      src.read(*scale, s.data_ptr(), size_t(s.numel()) * sizeof(float));
+      use_int8_decode_weights(p, Wq, s);
+      ++out.int8_tensors;
+    }
   }
   if (opt.device != torch::Device(torch::kCPU)) out.model->to(opt.device);
   out.model->eval();

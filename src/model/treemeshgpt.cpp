@@ -12,6 +12,7 @@
 #include <limits>
 
 #include "treemesh/error.hpp"
+#include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/model/gemv.hpp"
 
 namespace treemesh {
@@ -581,34 +582,57 @@ std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& 
   return out;
 }
 
-int64_t quantize_for_decoding(TreeMeshGPTImpl& m) {
-  if (m.dtype_probe().scalar_type() != torch::kBFloat16 || !m.dtype_probe().device().is_cpu())
+namespace {
+void require_int8_decoding(const torch::Tensor& W) {
+  if (W.scalar_type() != torch::kBFloat16 || !W.device().is_cpu())
     fail("int8 decoding: the model must be bf16 on the CPU");
   if (!gemv_available_bf16()) fail("int8 decoding: this CPU has no AVX512-BF16 (the int8 kernel widens to bf16)");
+}
+
+// Registers Wq / scale for W; the caller holds g_int8_mutex. [O(1)]
+void register_int8_locked(const torch::Tensor& W, torch::Tensor Wq, torch::Tensor scale) {
+  g_int8.insert_or_assign(W.unsafeGetTensorImpl(),
+                          Int8Weights{c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl>(W.getIntrusivePtr()),
+                                      std::move(Wq), std::move(scale)});
+}
+
+void drop_expired_int8_locked() {
+  for (auto it = g_int8.begin(); it != g_int8.end();) it = it->second.weight.expired() ? g_int8.erase(it) : std::next(it);
+}
+}  // namespace
+
+void use_int8_decode_weights(const torch::Tensor& W, const torch::Tensor& Wq, const torch::Tensor& scale) {
+  require_int8_decoding(W);
+  if (W.dim() != 2 || Wq.scalar_type() != torch::kInt8 || Wq.sizes() != W.sizes() ||
+      scale.scalar_type() != torch::kFloat || scale.dim() != 1 || scale.size(0) != W.size(0))
+    fail("int8 decoding: weights {} need int8 weights of that shape and float [{}] scales", shape_string(W.sizes().vec()),
+         W.size(0));
+  std::unique_lock lock(g_int8_mutex);
+  drop_expired_int8_locked();
+  register_int8_locked(W, Wq.contiguous(), scale.contiguous());
+}
+
+int64_t quantize_for_decoding(TreeMeshGPTImpl& m) {
+  require_int8_decoding(m.dtype_probe());
   torch::NoGradGuard ng;
-  std::vector<torch::nn::Linear> lins = {m.fc_edges, m.fc_edges_2};
-  for (auto* seq : {&m.head_coord1, &m.head_coord2, &m.head_coord3})
-    for (auto& child : (*seq)->children())
-      if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(child)) lins.emplace_back(impl);
-  for (auto& mod : m.decoder->modules(false))
-    if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(mod)) lins.emplace_back(impl);
   int64_t bytes = 0;
   std::unique_lock lock(g_int8_mutex);
-  for (auto it = g_int8.begin(); it != g_int8.end();) it = it->second.weight.expired() ? g_int8.erase(it) : std::next(it);
-  for (auto& lin : lins) {
-    auto& W = lin->weight;
-    if (g_int8.count(W.unsafeGetTensorImpl())) continue;  // done already
+  drop_expired_int8_locked();
+  for (auto& p : m.named_parameters(true)) {
+    auto& W = p.value();
+    if (!int8_quantizable(p.key(), W.sizes().vec())) continue;
     const int64_t out = W.size(0), in = W.size(1);
+    bytes += out * in + out * 4;
+    if (g_int8.count(W.unsafeGetTensorImpl())) continue;  // done already (or loaded from an int8 file)
     auto Wc = W.contiguous();
     auto Wq = torch::empty({out, in}, torch::kInt8), scale = torch::empty({out}, torch::kFloat);
     quantize_rows_int8(reinterpret_cast<const uint16_t*>(Wc.data_ptr()), out, in, Wq.data_ptr<int8_t>(),
                        scale.data_ptr<float>());
     // every other path (the prefill's GEMMs, scoring) runs the same quantized weights
-    W.copy_((Wq.to(torch::kFloat) * scale.unsqueeze(1)).to(torch::kBFloat16));
-    g_int8.emplace(W.unsafeGetTensorImpl(),
-                   Int8Weights{c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl>(W.getIntrusivePtr()),
-                               Wq, scale});
-    bytes += out * in + out * 4;
+    auto deq = torch::empty({out, in}, torch::kBFloat16);
+    dequantize_rows_int8(Wq.data_ptr<int8_t>(), scale.data_ptr<float>(), out, in, DType::BFloat16, deq.data_ptr());
+    W.copy_(deq);
+    register_int8_locked(W, Wq, scale);
   }
   return bytes;
 }

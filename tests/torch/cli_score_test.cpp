@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "core/test_util.hpp"
@@ -171,6 +173,46 @@ TEST(CliScore, Int8WeightsKeepTheNllWithinOnePercent) {
   EXPECT_GT(bf16, 0);
   EXPECT_LT(std::abs(int8 - bf16), 0.01 * bf16) << "bf16 " << bf16 << ", int8 " << int8;
   EXPECT_NE(int8, bf16) << "int8 should change the weights";
+}
+
+// An int8 weights file (convert-weights --dtype int8) runs exactly what --dtype int8 runs on
+// the bf16 file: the same NLL and the same generated mesh, its settings saying int8; fp32
+// runs its dequantized weights.
+TEST(CliScore, Int8WeightsFileEqualsQuantizingAtLoad) {
+  const std::string dir = test::temp_dir(), bundled = kModel;
+  const std::string nut = test::fixtures_dir() + "/../../examples/objaverse_nut.obj", q8 = dir + "/model_int8.safetensors";
+  std::string out;
+  ASSERT_EQ(test::run(test::cli() + " convert-weights " + bundled + " -o " + q8 + " --dtype int8 2>&1", &out), 0) << out;
+  auto nll = [&](const std::string& model, const std::string& dtype) {
+    std::string js;
+    EXPECT_EQ(test::run(test::cli() + " score " + nut + " --model " + model + " --dtype " + dtype + " --json 2>/dev/null", &js), 0)
+        << js;
+    return nlohmann::json::parse(js)["nll_per_position"].get<double>();
+  };
+  EXPECT_EQ(nll(q8, "bf16"), nll(bundled, "int8"));
+  EXPECT_EQ(nll(q8, "int8"), nll(bundled, "int8"));
+  EXPECT_NE(nll(q8, "fp32"), nll(bundled, "fp32"));
+  auto geometry = [&](const std::string& model, const std::string& dtype, const std::string& name) {
+    std::string log;
+    EXPECT_EQ(test::run(test::cli() + " generate " + nut + " --model " + model + " --dtype " + dtype + " -o " + dir + "/" +
+                            name + ".obj 2>&1",
+                        &log),
+              0)
+        << log;
+    std::ifstream f(dir + "/" + name + ".obj");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    std::string text = ss.str(), lines;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("v ", 0) == 0 || line.rfind("f ", 0) == 0) lines += line + "\n";
+    return std::make_pair(lines, text.find("\"dtype\":\"int8\"") != std::string::npos);
+  };
+  const auto from_file = geometry(q8, "bf16", "from_file"), at_load = geometry(bundled, "int8", "at_load");
+  EXPECT_FALSE(from_file.first.empty());
+  EXPECT_EQ(from_file.first, at_load.first);
+  EXPECT_TRUE(from_file.second) << "the settings should record int8";
+  EXPECT_TRUE(at_load.second);
 }
 
 }  // namespace

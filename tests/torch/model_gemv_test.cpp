@@ -10,6 +10,7 @@
 #include <random>
 
 #include "model_test_util.hpp"
+#include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/model/gemv.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 

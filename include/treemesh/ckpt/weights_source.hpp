@@ -57,10 +57,16 @@ class WeightsSource {
   // (check_point_embed_basis); a file without it is left to the layout check. [O(1)]
   void check_point_embed_basis() const;
 
+  // Int8 weights files (ckpt/int8_weights.hpp): a quantized weight is listed once, as int8,
+  // and its NAME_scale is not in tensors(); int8_scale(t) is that scale (float32 [out]), or
+  // nullptr for any other tensor. read_as(t, a float dtype) dequantizes. [O(1)]
+  const SourceTensor* int8_scale(const SourceTensor& t) const;
+  bool has_int8_weights() const;
+
   // Copies tensor t in its stored dtype into dst (bytes == t.bytes()). [O(bytes)]
   void read(const SourceTensor& t, void* dst, size_t bytes) const;
   // Copies tensor t converted to `to` into dst (bytes == numel * dtype_size(to)); only
-  // floating dtypes convert. Uses one temporary of the tensor's size when converting. [O(bytes)]
+  // floating dtypes convert, and int8 weights with their scale (dequantized). Uses one temporary of the tensor's size when converting. [O(bytes)]
   void read_as(const SourceTensor& t, DType to, void* dst, size_t bytes) const;
 
   // Checksum checks on reads (zip CRC-32 / .tmw per-tensor CRC-32; safetensors has none);

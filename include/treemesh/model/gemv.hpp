@@ -56,9 +56,7 @@ void gemv_int8_parts(const GemvInt8Part* parts, int count, const uint16_t* x, in
 // The scalar definition: y = bf16(sum over i in order of Wq[r][i] x[i] (fp32) * scale[r] + b[r]).
 // [O(n * rows * in)]
 void gemv_int8_reference(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, int64_t n = 1);
-// Symmetric per-row quantization of bf16 W [out, in]: scale = max |W[r]| / 127, Wq = round(W /
-// scale) (nearest even). [O(out * in)]
-void quantize_rows_int8(const uint16_t* W, int64_t out, int64_t in, int8_t* Wq, float* scale);
+// quantize_rows_int8 (the per-row rule these kernels read) is in ckpt/int8_weights.hpp.
 
 // A RowSplitter body over [0, rows) run as one contiguous range per thread, ranges made of
 // whole `align`-row units, in one OpenMP parallel region (LibTorch's at::parallel_for costs

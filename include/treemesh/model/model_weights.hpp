@@ -33,12 +33,15 @@ struct LoadedModel {
   ModelConfig config;
   std::string format;  // "torch" (.pt), "tmw", "safetensors" or "random"
   nlohmann::json file_config;  // the .tmw's (or treemesh safetensors') JSON config ({} for .pt)
+  int64_t int8_tensors = 0;    // int8 weights from the file that decode as int8 (bf16 on the CPU)
 };
 
 // Opens PATH (.pt / .pth / .ckpt as a torch.save archive with a 'model' state dict, a
 // treemesh weights file or safetensors; WeightsSource tells them apart), builds the model from WeightsSource::model_config() and loads every
 // tensor but the PointEmbed basis, which keeps its exact fixed values (a file's copy is only
-// checked: an older treemesh stored it in bf16). Throws Error "PATH: ..." for garbage,
+// checked: an older treemesh stored it in bf16). An int8 weights file (convert-weights
+// --dtype int8) loads its dequantized weights, and in bf16 on the CPU also hands each int8
+// tensor to the decode GEMVs as stored (use_int8_decode_weights). Throws Error "PATH: ..." for garbage,
 // missing/unexpected/wrong-shape keys, a config out of range, or a config other than *expect.
 // [O(file size)]
 LoadedModel load_model(const std::string& path, const LoadOptions& opt = {});

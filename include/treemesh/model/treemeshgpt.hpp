@@ -317,7 +317,13 @@ void set_fast_prefix(bool on);
 // bf16 weights are replaced by their dequantized values, so the prefill and scoring run the
 // same numbers. Decode steps then read half the weight bytes. The model must be bf16 on the
 // CPU. Returns the int8 bytes held. [O(weights)]
+// Weights already quantized (an int8 weights file, ckpt/int8_weights.hpp) count as done: the
+// int8 bytes are counted, nothing is quantized again.
 int64_t quantize_for_decoding(TreeMeshGPTImpl& model);
+// Makes the decode GEMVs of bf16 CPU weight W [out, in] read Wq (int8 [out, in]) and scale
+// (float [out]) instead: the loader of an int8 weights file, whose W already holds the
+// dequantized values. Throws Error for other shapes or a model off the CPU. [O(1)]
+void use_int8_decode_weights(const torch::Tensor& W, const torch::Tensor& Wq, const torch::Tensor& scale);
 
 // Sets at::set_num_threads: `threads` when > 0, else $TREEMESH_THREADS, else every core
 // (LibTorch's own default is 1 here). Call once per process before heavy work. [O(1)]
