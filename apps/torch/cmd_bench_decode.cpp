@@ -80,13 +80,16 @@ double measure_gemv(int64_t n) {
 // The int8 GEMV kernel alone on the same shape (256 MiB of int8 weights plus one fp32 scale
 // per row): weight bytes / s, best of 4. [O(size)]
 double measure_gemv_int8(int64_t n) {
-  if (!gemv_available_bf16()) return 0;
+  if (!gemv_available_int8()) return 0;
   const int64_t in = 1024, out = 256 * 1024;
   auto W = torch::randint(-127, 128, {out, in}, torch::kInt8), scale = torch::rand({out});
   auto x = torch::randn({n, in}).to(torch::kBFloat16), y = torch::empty({n, out}, x.options());
-  const GemvInt8Part part{W.data_ptr<int8_t>(), scale.data_ptr<float>(), nullptr, y.data_ptr(), out};
+  auto row_sum = torch::empty({out}, torch::kInt);
+  int8_row_sums(W.data_ptr<int8_t>(), out, in, row_sum.data_ptr<int32_t>());
+  const GemvInt8Part part{W.data_ptr<int8_t>(), scale.data_ptr<float>(), row_sum.data_ptr<int32_t>(), nullptr,
+                          y.data_ptr(), out};
   const RowSplitter split = [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-    split_rows_openmp(rows, at::get_num_threads(), 8, ctx, body);
+    split_rows_parallel(rows, at::get_num_threads(), 8, ctx, body);
   };
   double best = 0;
   for (int r = 0; r < 4; ++r) {

@@ -38,7 +38,7 @@ struct ScoreArgs {
   int64_t limit = 32;
   ModelArgs model;
   uint64_t seed = 0;
-  bool json = false, by_target = false;
+  bool json = false, by_target = false, decode = false;
 };
 
 struct Scored {
@@ -252,6 +252,7 @@ int run_score(const ScoreArgs& a) {
     fail("score: --points and --dump take exactly one mesh file");
   if (a.no_normalize && a.points.empty()) fail("score: --no-normalize needs --points (the cloud to score against)");
   if (a.by_target && !a.dump.empty()) fail("score: --dump and --by-target do not go together");
+  if (a.by_target && a.decode) fail("score: --decode and --by-target do not go together");
   if (!a.dump.empty()) {
     std::vector<std::string> inputs = a.meshes;
     if (!a.points.empty()) inputs.push_back(a.points);
@@ -273,6 +274,7 @@ int run_score(const ScoreArgs& a) {
   for (auto& s : all) {
     ForwardOptions fo;
     fo.keep_logits = !a.dump.empty();
+    fo.decode = a.decode;
     const TrainingBatch batch = make_training_batch({&s.example}, cfg.quant_bits);
     auto loss = training_forward(*loaded.model, batch, fo);
     if (!a.dump.empty()) write_dump(a.dump, s, batch, loss, model_file);
@@ -309,6 +311,9 @@ const bool registered = add_command(
       sub.add_flag("--no-normalize", a->no_normalize, "with --points: take the cloud and the mesh as given");
       sub.add_option("--dump", a->dump,
                      "write the per-position log-softmax of z, y, x, the targets and inputs as .safetensors");
+      sub.add_flag("--decode", a->decode,
+                   "teacher-forced through the decode path (prefill, then one KV-cache step per position with "
+                   "generate's kernels: int8 inputs under --dtype int8); one forward otherwise");
       sub.add_flag("--by-target", a->by_target,
                    "NLL by target kind (stop, copy, new, eos) and the point-cloud gain (other cloud, zero latents)");
       sub.add_flag("--json", a->json, "print JSON");

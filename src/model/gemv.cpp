@@ -1,6 +1,8 @@
 // AVX-512 GEMV kernels for batch-1 decoding.
 #include "treemesh/model/gemv.hpp"
 
+#include "treemesh/util/spin_pool.hpp"
+
 #include <immintrin.h>
 
 // GCC 12 warns about the undefined upper half inside _mm512_reduce_add_ps itself
@@ -425,66 +427,70 @@ __attribute__((target("avx512f"))) void softmax_bf16_rows(void* ctx, int64_t beg
 struct Int8Job {
   const int8_t* W;
   const float* scale;
-  const uint16_t *x, *b;
+  const int32_t* row_sum;
+  const uint8_t* xu;  // [n, in]: each input quantized, plus 128
+  const float* sx;    // [n]: each input's scale
+  const uint16_t* b;
   uint16_t* y;
   int64_t in, n, out;
 };
 
-// 32 int8 weights as 32 bf16 values (exact: |w| <= 127 has 7 significant bits).
-__attribute__((target("avx512f,avx512bf16"))) inline __m512bh int8_to_bf16(const int8_t* w) {
-  const __m512 lo = _mm512_cvtepi32_ps(_mm512_cvtepi8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w))));
-  const __m512 hi = _mm512_cvtepi32_ps(_mm512_cvtepi8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w + 16))));
-  return _mm512_cvtne2ps_pbh(hi, lo);
+// The end of one (row, input) sum, shared with the reference: the exact integer dot product
+// of Wq and xq (acc counts xq + 128, so 128 * row_sum comes off), times the row's scale,
+// times the input's, plus the bias, rounded once to bf16.
+inline uint16_t int8_finish(int32_t acc, int32_t row_sum, float scale, float sx, const uint16_t* b, int64_t r) {
+  float s = float(acc - 128 * row_sum) * scale;
+  s *= sx;
+  if (b) s += bf16_to_float(b[r]);
+  return float_to_bf16(s);
 }
 
-// The int8 counterpart of bf16_block: each weight row widened to bf16 in registers once for
-// all NB inputs, dpbf16ps into fp32, times the row's scale, plus the bias, rounded once.
+// R weight rows times NB inputs with vpdpbusd: 64 unsigned input bytes times 64 signed
+// weights into 16 int32 lanes per instruction; each weight row is read once for all NB.
 template <int R, int NB>
-__attribute__((target("avx512f,avx512bf16"))) inline void int8_block(const Int8Job& j, int64_t r, int64_t b0,
-                                                                     int64_t vec) {
+__attribute__((target("avx512f,avx512bw,avx512vnni"))) inline void int8_block(const Int8Job& j, int64_t r, int64_t b0,
+                                                                               int64_t vec) {
   const int64_t in = j.in;
   const int8_t* w0 = j.W + r * in;
-  const uint16_t* x0 = j.x + b0 * in;
-  __m512 acc[R][NB];
+  const uint8_t* x0 = j.xu + b0 * in;
+  __m512i acc[R][NB];
 #pragma GCC unroll 16
   for (int k = 0; k < R; ++k)
 #pragma GCC unroll 16
-    for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_setzero_ps();
-  for (int64_t i = 0; i < vec; i += 32) {
-    __m512bh xv[NB];
+    for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_setzero_si512();
+  for (int64_t i = 0; i < vec; i += 64) {
+    __m512i xv[NB];
 #pragma GCC unroll 16
-    for (int b = 0; b < NB; ++b) xv[b] = (__m512bh)_mm512_loadu_si512(x0 + b * in + i);
+    for (int b = 0; b < NB; ++b) xv[b] = _mm512_loadu_si512(x0 + b * in + i);
 #pragma GCC unroll 16
     for (int k = 0; k < R; ++k) {
-      _mm_prefetch(reinterpret_cast<const char*>(w0 + k * in + i + 512), _MM_HINT_T0);
-      const __m512bh wv = int8_to_bf16(w0 + k * in + i);
+      _mm_prefetch(reinterpret_cast<const char*>(w0 + k * in + i + 1024), _MM_HINT_T0);
+      const __m512i wv = _mm512_loadu_si512(w0 + k * in + i);
 #pragma GCC unroll 16
-      for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_dpbf16_ps(acc[k][b], wv, xv[b]);
+      for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_dpbusd_epi32(acc[k][b], xv[b], wv);
     }
   }
 #pragma GCC unroll 16
   for (int k = 0; k < R; ++k)
 #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
-      float s = _mm512_reduce_add_ps(acc[k][b]);
-      for (int64_t i = vec; i < in; ++i) s += float(w0[k * in + i]) * bf16_to_float(x0[b * in + i]);
-      s *= j.scale[r + k];
-      if (j.b) s += bf16_to_float(j.b[r + k]);
-      j.y[(b0 + b) * j.out + r + k] = float_to_bf16(s);
+      int32_t s = _mm512_reduce_add_epi32(acc[k][b]);
+      for (int64_t i = vec; i < in; ++i) s += int32_t(w0[k * in + i]) * int32_t(x0[b * in + i]);
+      j.y[(b0 + b) * j.out + r + k] = int8_finish(s, j.row_sum[r + k], j.scale[r + k], j.sx[b0 + b], j.b, r + k);
     }
 }
 
 template <int NB>
-__attribute__((target("avx512f,avx512bf16"))) void int8_rows_group(const Int8Job& j, int64_t begin, int64_t end,
-                                                                   int64_t b0, int64_t vec) {
+__attribute__((target("avx512f,avx512bw,avx512vnni"))) void int8_rows_group(const Int8Job& j, int64_t begin,
+                                                                             int64_t end, int64_t b0, int64_t vec) {
   int64_t r = begin;
   for (; r + 4 <= end; r += 4) int8_block<4, NB>(j, r, b0, vec);
   for (; r < end; ++r) int8_block<1, NB>(j, r, b0, vec);
 }
 
-__attribute__((target("avx512f,avx512bf16"))) void int8_rows(void* ctx, int64_t begin, int64_t end) {
+__attribute__((target("avx512f,avx512bw,avx512vnni"))) void int8_rows(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<Int8Job*>(ctx);
-  const int64_t vec = j.in / 32 * 32;
+  const int64_t vec = j.in / 64 * 64;
   constexpr int64_t kBlock = 64;
   for (int64_t r = begin; r < end; r += kBlock) {
     const int64_t e = std::min(end, r + kBlock);
@@ -502,7 +508,8 @@ __attribute__((target("avx512f,avx512bf16"))) void int8_rows(void* ctx, int64_t 
 struct Int8PartsJob {
   const GemvInt8Part* parts;
   int count;
-  const uint16_t* x;
+  const uint8_t* xu;
+  const float* sx;
   int64_t in, n;
 };
 
@@ -513,8 +520,46 @@ void int8_parts_rows(void* ctx, int64_t begin, int64_t end) {
     const GemvInt8Part& p = j.parts[i];
     const int64_t b = std::max(begin, offset), e = std::min(end, offset + p.out);
     if (b >= e) continue;
-    Int8Job g{p.W, p.scale, j.x, static_cast<const uint16_t*>(p.b), static_cast<uint16_t*>(p.y), j.in, j.n, p.out};
+    Int8Job g{p.W, p.scale, p.row_sum, j.xu, j.sx, static_cast<const uint16_t*>(p.b), static_cast<uint16_t*>(p.y),
+              j.in, j.n, p.out};
     int8_rows(&g, b - offset, e - offset);
+  }
+}
+
+// Each input row's scale (max |x| / 127, 1 for zeros) and x / scale rounded to nearest even,
+// plus 128, as bytes: the vector and scalar forms give the same bytes (IEEE division, the
+// same rounding). [O(n in)]
+__attribute__((target("avx512f,avx512bw"))) void quantize_inputs_avx512(const uint16_t* x, int64_t n, int64_t in,
+                                                                       uint8_t* xu, float* sx) {
+  const int64_t vec = in / 16 * 16;
+  for (int64_t b = 0; b < n; ++b) {
+    const uint16_t* xb = x + b * in;
+    __m512 mv = _mm512_setzero_ps();
+    for (int64_t i = 0; i < vec; i += 16) mv = _mm512_max_ps(mv, _mm512_abs_ps(Bf16Rows::load(xb + i)));
+    float amax = _mm512_reduce_max_ps(mv);
+    for (int64_t i = vec; i < in; ++i) amax = std::max(amax, std::abs(bf16_to_float(xb[i])));
+    const float s = amax > 0 ? amax / 127.f : 1.f;
+    sx[b] = s;
+    const __m512 sv = _mm512_set1_ps(s);
+    const __m512i lo = _mm512_set1_epi32(-127), hi = _mm512_set1_epi32(127), off = _mm512_set1_epi32(128);
+    for (int64_t i = 0; i < vec; i += 16) {
+      __m512i q = _mm512_cvtps_epi32(_mm512_div_ps(Bf16Rows::load(xb + i), sv));  // MXCSR: nearest even
+      q = _mm512_add_epi32(_mm512_min_epi32(_mm512_max_epi32(q, lo), hi), off);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(xu + b * in + i), _mm512_cvtepi32_epi8(q));
+    }
+    for (int64_t i = vec; i < in; ++i)
+      xu[b * in + i] = uint8_t(int(std::clamp(std::nearbyint(bf16_to_float(xb[i]) / s), -127.f, 127.f)) + 128);
+  }
+}
+
+void quantize_inputs_scalar(const uint16_t* x, int64_t n, int64_t in, uint8_t* xu, float* sx) {
+  for (int64_t b = 0; b < n; ++b) {
+    float amax = 0;
+    for (int64_t i = 0; i < in; ++i) amax = std::max(amax, std::abs(bf16_to_float(x[b * in + i])));
+    const float s = amax > 0 ? amax / 127.f : 1.f;
+    sx[b] = s;
+    for (int64_t i = 0; i < in; ++i)
+      xu[b * in + i] = uint8_t(int(std::clamp(std::nearbyint(bf16_to_float(x[b * in + i]) / s), -127.f, 127.f)) + 128);
   }
 }
 
@@ -636,49 +681,54 @@ void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, boo
 }
 
 void gemv_int8_reference(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, int64_t n) {
+  std::vector<uint8_t> xu(static_cast<size_t>(n * in));
+  std::vector<float> sx(static_cast<size_t>(n));
+  quantize_inputs_scalar(x, n, in, xu.data(), sx.data());
   for (int p = 0; p < count; ++p) {
     const GemvInt8Part& g = parts[p];
     for (int64_t b = 0; b < n; ++b)
       for (int64_t r = 0; r < g.out; ++r) {
-        float s = 0.f;
-        for (int64_t i = 0; i < in; ++i) s += float(g.W[r * in + i]) * bf16_to_float(x[b * in + i]);
-        s *= g.scale[r];
-        if (g.b) s += bf16_to_float(static_cast<const uint16_t*>(g.b)[r]);
-        static_cast<uint16_t*>(g.y)[b * g.out + r] = float_to_bf16(s);
+        int32_t s = 0;
+        for (int64_t i = 0; i < in; ++i) s += int32_t(g.W[r * in + i]) * int32_t(xu[size_t(b * in + i)]);
+        static_cast<uint16_t*>(g.y)[b * g.out + r] =
+            int8_finish(s, g.row_sum[r], g.scale[r], sx[size_t(b)], static_cast<const uint16_t*>(g.b), r);
       }
   }
 }
 
 void gemv_int8_parts(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, RowSplitter split,
                      int64_t n) {
-  if (!gemv_available_bf16()) return gemv_int8_reference(parts, count, x, in, n);
+  if (!gemv_available_int8()) return gemv_int8_reference(parts, count, x, in, n);
+  thread_local std::vector<uint8_t> xu;
+  thread_local std::vector<float> sx;
+  xu.resize(static_cast<size_t>(n * in));
+  sx.resize(static_cast<size_t>(n));
+  quantize_inputs_avx512(x, n, in, xu.data(), sx.data());
   int64_t rows = 0;
   for (int i = 0; i < count; ++i) rows += parts[i].out;
-  Int8PartsJob j{parts, count, x, in, n};
+  Int8PartsJob j{parts, count, xu.data(), sx.data(), in, n};
   split(rows, &j, int8_parts_rows);
 }
 
-void split_rows_openmp(int64_t rows, int threads, int64_t align, void* ctx, RowBody body) {
-#ifdef _OPENMP
-  if (threads > 1 && rows >= 2 * align && !omp_in_parallel()) {
-    const int64_t units = (rows + align - 1) / align;
-    const int n = int(std::min<int64_t>(threads, units));
-#pragma omp parallel num_threads(n)
-    {
-      const int t = omp_get_thread_num(), m = omp_get_num_threads();
-      // contiguous ranges of whole align-row units, as even as the units allow
-      const int64_t b = std::min(rows, units * t / m * align), e = std::min(rows, units * (t + 1) / m * align);
-      if (b < e) body(ctx, b, e);
-    }
-    return;
+void int8_row_sums(const int8_t* Wq, int64_t out, int64_t in, int32_t* sums) {
+  for (int64_t r = 0; r < out; ++r) {
+    int32_t s = 0;
+    for (int64_t i = 0; i < in; ++i) s += Wq[r * in + i];
+    sums[r] = s;
   }
+}
+
+void split_rows_parallel(int64_t rows, int threads, int64_t align, void* ctx, RowBody body) {
+#ifdef _OPENMP
+  if (omp_in_parallel()) return body(ctx, 0, rows);  // already one of several threads
 #endif
-  (void)threads;
-  (void)align;
-  body(ctx, 0, rows);
+  spin_pool_run(rows, threads, align, ctx, body);
 }
 
 bool gemv_available_fp32() { return __builtin_cpu_supports("avx512f"); }
 bool gemv_available_bf16() { return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bf16"); }
+bool gemv_available_int8() {
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vnni");
+}
 
 }  // namespace treemesh

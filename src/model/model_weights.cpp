@@ -64,7 +64,8 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
   // int8 weights decode with the int8 kernel as stored when the model runs in bf16 on a CPU
   // that has it; otherwise (fp32, another device) the model holds their dequantized values.
   const bool int8_decode = src.has_int8_weights() && opt.dtype == torch::kBFloat16 &&
-                           opt.device == torch::Device(torch::kCPU) && gemv_available_bf16();
+                           opt.device == torch::Device(torch::kCPU) && gemv_available_bf16() &&
+                           gemv_available_int8();
   for (auto& rec : src.tensors()) {
     if (rec.name == kPointEmbedBasisKey) continue;  // the model already holds the exact values
     torch::Tensor& p = dst.at(rec.name);

@@ -1,6 +1,8 @@
 // Training forward: batch assembly and the reference's loss.
 #include "treemesh/model/training_forward.hpp"
 
+#include "treemesh/model/kv_cache.hpp"
+
 #include <chrono>
 #include <cmath>
 
@@ -125,18 +127,41 @@ LossParts training_forward(TreeMeshGPTImpl& model, const TrainingBatch& batch, c
   auto latent_l2 = latents.to(torch::kFloat).pow(2).sum(-1).mean();
   auto prefix = model.prefix_from_latents(latents);                               // [B, M, D]
   lap(ph ? &ph->encoder_s : nullptr, t);
-  auto emb = model.embed_inputs(batch.kind, batch.u_q, batch.v_q, batch.positions);  // [B, N, D]
-  lap(ph ? &ph->embed_s : nullptr, t);
-  const int64_t P = prefix.size(1), N = emb.size(1);
-  auto x = torch::cat({prefix, emb}, 1);  // autocast promotes: the residual stream stays fp32
-  auto all = o.attention == TrainingAttention::Split ? model.decoder->forward(x, P)
-                                                     : model.decoder->forward_full_mask(x, P);
-  auto h = all.narrow(1, P, N);
-  lap(ph ? &ph->decoder_s : nullptr, t);
   auto fz = batch.force_z.to(dev), fy = batch.force_y.to(dev);
-  auto lz = model.logits_z(h).to(torch::kFloat);
-  auto ly = model.logits_y(h, fz).to(torch::kFloat);
-  auto lx = model.logits_x(h, fz, fy).to(torch::kFloat);
+  const int64_t P = prefix.size(1), N = batch.kind.size(1);
+  torch::Tensor h, lz, ly, lx;
+  if (o.decode) {
+    if (batch.kind.size(0) != 1) fail("decode-path scoring: batch must be 1, got {}", batch.kind.size(0));
+    const ModelConfig& cfg = model.config();
+    KVCache cache;
+    cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N,
+                   torch::TensorOptions().dtype(model.dtype_probe().scalar_type()).device(dev));
+    model.decoder->prefill(cache, prefix);
+    std::vector<torch::Tensor> hs, zs, ys, xs;
+    for (int64_t i = 0; i < N; ++i) {
+      auto emb = model.embed_inputs(batch.kind.narrow(1, i, 1), batch.u_q.narrow(1, i, 1), batch.v_q.narrow(1, i, 1),
+                                    batch.positions.narrow(0, i, 1));
+      auto hi = model.decoder->step(cache, emb, P + i);
+      auto zi = fz.narrow(1, i, 1), yi = fy.narrow(1, i, 1);
+      hs.push_back(hi);
+      zs.push_back(model.logits_z(hi).to(torch::kFloat));
+      ys.push_back(model.logits_y(hi, zi).to(torch::kFloat));
+      xs.push_back(model.logits_x(hi, zi, yi).to(torch::kFloat));
+    }
+    h = torch::cat(hs, 1), lz = torch::cat(zs, 1), ly = torch::cat(ys, 1), lx = torch::cat(xs, 1);
+    lap(ph ? &ph->decoder_s : nullptr, t);
+  } else {
+    auto emb = model.embed_inputs(batch.kind, batch.u_q, batch.v_q, batch.positions);  // [B, N, D]
+    lap(ph ? &ph->embed_s : nullptr, t);
+    auto x = torch::cat({prefix, emb}, 1);  // autocast promotes: the residual stream stays fp32
+    auto all = o.attention == TrainingAttention::Split ? model.decoder->forward(x, P)
+                                                       : model.decoder->forward_full_mask(x, P);
+    h = all.narrow(1, P, N);
+    lap(ph ? &ph->decoder_s : nullptr, t);
+    lz = model.logits_z(h).to(torch::kFloat);
+    ly = model.logits_y(h, fz).to(torch::kFloat);
+    lx = model.logits_x(h, fz, fy).to(torch::kFloat);
+  }
   auto nll = [&](const torch::Tensor& logits, const torch::Tensor& target) {
     // per position, 0 where ignored; the sums over counted positions / count are the
     // reference's masked means over the batch

@@ -146,7 +146,7 @@ bool g_fast_prefix = true;
 // its entry exists, so an entry can never apply to another model's tensor. [O(1) lookups]
 struct Int8Weights {
   c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl> weight;
-  torch::Tensor Wq, scale;  // int8 [out, in], float [out]
+  torch::Tensor Wq, scale, row_sum;  // int8 [out, in], float [out], int32 [out]
 };
 std::shared_mutex g_int8_mutex;
 std::unordered_map<const c10::TensorImpl*, Int8Weights> g_int8;
@@ -159,10 +159,10 @@ const Int8Weights* int8_weights_of(const torch::Tensor& W) {
 
 // GEMV rows in units of 8 (the kernel's row block); attention in whole heads.
 void split_rows(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  split_rows_openmp(rows, at::get_num_threads(), 8, ctx, body);
+  split_rows_parallel(rows, at::get_num_threads(), 8, ctx, body);
 }
 void split_heads_evenly(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  split_rows_openmp(rows, at::get_num_threads(), 1, ctx, body);
+  split_rows_parallel(rows, at::get_num_threads(), 1, ctx, body);
 }
 
 // The fast path applies: CPU, AVX-512 for the dtype, contiguous, no autograd, at most
@@ -372,7 +372,7 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
       auto shape = x.sizes().vec();
       shape.back() = lin->weight.size(0);
       out.push_back(torch::empty(shape, x.options()));
-      parts.push_back({q8[i]->Wq.data_ptr<int8_t>(), q8[i]->scale.data_ptr<float>(),
+      parts.push_back({q8[i]->Wq.data_ptr<int8_t>(), q8[i]->scale.data_ptr<float>(), q8[i]->row_sum.data_ptr<int32_t>(),
                        has_bias ? lin->bias.data_ptr() : nullptr, out.back().data_ptr(), lin->weight.size(0)});
     }
     gemv_int8_parts(parts.data(), int(parts.size()), reinterpret_cast<const uint16_t*>(x.data_ptr()), x.size(-1),
@@ -586,14 +586,17 @@ namespace {
 void require_int8_decoding(const torch::Tensor& W) {
   if (W.scalar_type() != torch::kBFloat16 || !W.device().is_cpu())
     fail("int8 decoding: the model must be bf16 on the CPU");
-  if (!gemv_available_bf16()) fail("int8 decoding: this CPU has no AVX512-BF16 (the int8 kernel widens to bf16)");
+  if (!gemv_available_bf16() || !gemv_available_int8())
+    fail("int8 decoding: this CPU lacks AVX512-BF16 or AVX-512 VNNI (the decode kernels need both)");
 }
 
 // Registers Wq / scale for W; the caller holds g_int8_mutex. [O(1)]
 void register_int8_locked(const torch::Tensor& W, torch::Tensor Wq, torch::Tensor scale) {
+  auto row_sum = torch::empty({Wq.size(0)}, torch::kInt);
+  int8_row_sums(Wq.data_ptr<int8_t>(), Wq.size(0), Wq.size(1), row_sum.data_ptr<int32_t>());
   g_int8.insert_or_assign(W.unsafeGetTensorImpl(),
                           Int8Weights{c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl>(W.getIntrusivePtr()),
-                                      std::move(Wq), std::move(scale)});
+                                      std::move(Wq), std::move(scale), std::move(row_sum)});
 }
 
 void drop_expired_int8_locked() {

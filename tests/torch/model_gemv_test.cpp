@@ -43,7 +43,7 @@ void split_ragged(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)
   }
 }
 void split_two_threads(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  split_rows_openmp(rows, 2, 8, ctx, body);
+  split_rows_parallel(rows, 2, 8, ctx, body);
 }
 
 // One sweep case: `outs` parts (rows each) over one x of width `in`, with or without biases.
@@ -218,11 +218,11 @@ TEST(ModelGemv, BatchedRowsEqualEachInputAloneBitForBit) {
         }
 }
 
-// Int8 weights: the kernel against its scalar definition (the same sums in another order: a
-// bf16 step apart at most), a batch bit for bit each input alone, and the quantization's
-// round trip within half a step of each row's scale.
+// Int8 weights times int8 inputs: the kernel equals its scalar definition bit for bit (exact
+// integer sums), a batch each input alone, and the result stays within the two roundings
+// (weights and inputs, half a step each) of the bf16 product.
 TEST(ModelGemv, Int8KernelMatchesItsDefinitionAndBatches) {
-  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX512-BF16 on this CPU: the int8 kernel cannot run";
+  if (!gemv_available_int8()) GTEST_SKIP() << "no AVX-512 VNNI on this CPU: the int8 kernel cannot run";
   std::mt19937 gen(33);
   std::normal_distribution<float> normal(0.f, 1.f);
   for (int64_t in : {31, 64, 1000})
@@ -232,31 +232,38 @@ TEST(ModelGemv, Int8KernelMatchesItsDefinitionAndBatches) {
         for (auto& v : W) v = to_bf16(normal(gen));
         for (auto& v : x) v = to_bf16(normal(gen));
         for (auto& v : b) v = to_bf16(normal(gen));
+        for (int64_t i = 0; i < in; ++i) x[size_t(i)] = 0;  // an all-zero input (scale 1)
         std::vector<int8_t> Wq(W.size());
         std::vector<float> scale(static_cast<size_t>(out));
+        std::vector<int32_t> row_sum(static_cast<size_t>(out));
         quantize_rows_int8(W.data(), out, in, Wq.data(), scale.data());
-        for (int64_t r = 0; r < out; ++r)
-          for (int64_t i = 0; i < in; ++i)
-            ASSERT_LE(std::abs(from_bf16(W[r * in + i]) - scale[r] * Wq[r * in + i]), 0.5f * scale[r] * 1.0001f);
+        int8_row_sums(Wq.data(), out, in, row_sum.data());
         std::vector<uint16_t> got(static_cast<size_t>(n * out)), want(static_cast<size_t>(n * out)), alone(static_cast<size_t>(n * out));
-        GemvInt8Part part{Wq.data(), scale.data(), b.data(), got.data(), out};
+        GemvInt8Part part{Wq.data(), scale.data(), row_sum.data(), b.data(), got.data(), out};
         gemv_int8_parts(&part, 1, x.data(), in, split_two_threads, n);
-        GemvInt8Part ref{Wq.data(), scale.data(), b.data(), want.data(), out};
+        GemvInt8Part ref{Wq.data(), scale.data(), row_sum.data(), b.data(), want.data(), out};
         gemv_int8_reference(&ref, 1, x.data(), in, n);
         for (int64_t k = 0; k < n; ++k) {
-          GemvInt8Part one{Wq.data(), scale.data(), b.data(), alone.data() + k * out, out};
+          GemvInt8Part one{Wq.data(), scale.data(), row_sum.data(), b.data(), alone.data() + k * out, out};
           gemv_int8_parts(&one, 1, x.data() + k * in, in, split_ragged);
         }
+        EXPECT_EQ(got, want) << "in " << in << " out " << out << " n " << n;
         EXPECT_EQ(got, alone) << "in " << in << " out " << out << " n " << n;
-        for (size_t i = 0; i < got.size(); ++i) {
-          const float g = from_bf16(got[i]), w = from_bf16(want[i]);
-          double magnitude = 0;  // sum |w x| scale + |b|: the summation error scale
-          const int64_t r = int64_t(i) % out, k = int64_t(i) / out;
-          for (int64_t j = 0; j < in; ++j)
-            magnitude += std::abs(double(Wq[r * in + j]) * scale[r] * from_bf16(x[k * in + j]));
-          magnitude += std::abs(from_bf16(b[r]));
-          EXPECT_LE(std::abs(g - w), 2.0 * double(in + 1) * std::ldexp(magnitude, -24) + std::ldexp(std::abs(w), -7) + 1e-30)
-              << "in " << in << " out " << out << " n " << n << " row " << r;
+        for (int64_t k = 0; k < n; ++k) {
+          float amax = 0;
+          for (int64_t j = 0; j < in; ++j) amax = std::max(amax, std::abs(from_bf16(x[k * in + j])));
+          const double sx = amax > 0 ? amax / 127.0 : 1.0;
+          for (int64_t r = 0; r < out; ++r) {
+            double exact = from_bf16(b[r]), bound = 0;
+            for (int64_t j = 0; j < in; ++j) {
+              const double w = from_bf16(W[r * in + j]), xv = from_bf16(x[k * in + j]);
+              exact += w * xv;
+              bound += 0.5 * scale[r] * std::abs(xv) + 0.5 * sx * (std::abs(w) + 0.5 * scale[r]);
+            }
+            const double g = from_bf16(got[k * out + r]);
+            EXPECT_LE(std::abs(g - exact), bound + std::ldexp(std::abs(g), -7) + 1e-6)
+                << "in " << in << " out " << out << " n " << n << " row " << r << " input " << k;
+          }
         }
       }
 }
@@ -309,7 +316,7 @@ TEST(ModelGemv, AttendOneMatchesSoftmaxAttention) {
   if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512 on this CPU";
   torch::manual_seed(6);
   auto split = [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-    split_rows_openmp(rows, 2, 1, ctx, body);
+    split_rows_parallel(rows, 2, 1, ctx, body);
   };
   for (int64_t width : {32, 48, 64, 96, 128})
     for (int64_t len : {1, 17, 300}) {

@@ -39,30 +39,40 @@ void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, boo
 // the sum once to bf16 (nearest even). [O(n * rows * in)]
 void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, int64_t n = 1);
 
-// Int8 weights for CPU decoding of a bf16 model (per output row, as llama.cpp's Q8_0 per
-// block): W[r][i] ~ scale[r] * Wq[r][i], Wq in -127..127. The kernel widens each weight to
-// bf16 in registers (exact) and runs the bf16 kernel's dpbf16ps into fp32, then multiplies
-// the row's sum by its scale, adds the bias, rounds to bf16: half the bytes of bf16 weights.
-// x, b, y: bf16 bit patterns; n inputs as gemv_parts (bit for bit the same as alone).
+// Int8 weights for CPU decoding of a bf16 model (ckpt/int8_weights.hpp: W[r][i] ~ scale[r] *
+// Wq[r][i], Wq in -127..127) times int8 inputs, with AVX-512 VNNI (vpdpbusd: 64 byte products
+// per instruction, no widening): each input row b is quantized once per call, as llama.cpp's
+// Q8 activations are, with its own scale sx[b] = max |x_b| / 127 and xq = round(x_b / sx[b])
+// (nearest even). The integer sum over i of Wq[r][i] xq[i] is exact (the kernel feeds xq + 128
+// to the unsigned side and takes 128 * row_sum[r] off), then y = bf16(float(sum) * scale[r] *
+// sx[b] + b[r]). Half the bytes of bf16 weights and a fraction of the instructions; the
+// inputs' rounding is the quality cost (measured by `score`, docs/model.md). x, b, y: bf16
+// bit patterns; n inputs as gemv_parts (bit for bit the same as alone).
 struct GemvInt8Part {
-  const int8_t* W;     // [out, in]
-  const float* scale;  // [out]
-  const void* b;       // bf16 [out] or null
-  void* y;             // bf16 [n, out]
+  const int8_t* W;         // [out, in]
+  const float* scale;      // [out]
+  const int32_t* row_sum;  // [out]: sum over i of W[r][i] (int8_row_sums)
+  const void* b;           // bf16 [out] or null
+  void* y;                 // bf16 [n, out]
   int64_t out;
 };
+// True when the CPU has AVX-512 VNNI (and BW); without it gemv_int8_parts runs the reference.
+bool gemv_available_int8();
 void gemv_int8_parts(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, RowSplitter split,
                      int64_t n = 1);
-// The scalar definition: y = bf16(sum over i in order of Wq[r][i] x[i] (fp32) * scale[r] + b[r]).
+// The scalar definition, equal to the kernel bit for bit (the sums are exact integers).
 // [O(n * rows * in)]
 void gemv_int8_reference(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, int64_t n = 1);
+// row_sum for GemvInt8Part: sums[r] = sum over i of Wq[r][i]. [O(out * in)]
+void int8_row_sums(const int8_t* Wq, int64_t out, int64_t in, int32_t* sums);
 // quantize_rows_int8 (the per-row rule these kernels read) is in ckpt/int8_weights.hpp.
 
 // A RowSplitter body over [0, rows) run as one contiguous range per thread, ranges made of
-// whole `align`-row units, in one OpenMP parallel region (LibTorch's at::parallel_for costs
-// about a third of the GEMV bandwidth here); serial without OpenMP, inside a parallel region
-// or for fewer than 2 * align rows. [O(1) + the body]
-void split_rows_openmp(int64_t rows, int threads, int64_t align, void* ctx, void (*body)(void*, int64_t, int64_t));
+// whole `align`-row units, on the decode worker pool (util/spin_pool.hpp: workers spin
+// briefly, yielding, between regions, then sleep; LibTorch's at::parallel_for costs about a
+// third of the GEMV bandwidth here, and libgomp's passive wait a futex wake-up per region);
+// serial inside an OpenMP parallel region or for fewer than 2 * align rows. [O(1) + the body]
+void split_rows_parallel(int64_t rows, int threads, int64_t align, void* ctx, void (*body)(void*, int64_t, int64_t));
 
 // A layer's K and V as the batched decode kernels read them: per head `slots` rows of
 // `width` elements (fp32, or bf16 bit patterns widened exactly as they are read). Rows

@@ -81,6 +81,11 @@ struct ForwardOptions {
   CloudInput cloud = CloudInput::Own;
   ForwardPhases* phases = nullptr;  // when set, phase times are added to it
   bool keep_logits = false;         // LossParts keeps the heads' logits (score --dump)
+  // The decode path instead of one forward (score --decode; B = 1): the prefill into a KV
+  // cache, then per position the input embedding, one cache step and the heads, each through
+  // the kernels generation runs (the GEMVs, int8 ones under --dtype int8): the numbers
+  // generate sees, teacher-forced. [O(N) steps]
+  bool decode = false;
 };
 
 // Full teacher-forced forward. [O(depth (M^2 + N (M+N)) D)]
