@@ -103,23 +103,37 @@ __attribute__((target("avx512f,avx512bf16"))) void bf16_rows_group(const Bf16Job
   bf16_row_blocks<1, NB>(j, r, end, b0, vec);
 }
 
-// Each weight row block is read from memory once and stays in cache for the input groups
-// after the first (groups of up to 4 inputs keep the accumulators in registers).
-__attribute__((target("avx512f,avx512bf16"))) void bf16_rows(void* ctx, int64_t begin, int64_t end) {
-  auto& j = *static_cast<Bf16Job*>(ctx);
-  const int64_t vec = j.in / 32 * 32;
-  constexpr int64_t kBlock = 64;  // rows per pass over the input groups
-  for (int64_t r = begin; r < end; r += kBlock) {
-    const int64_t e = std::min(end, r + kBlock);
-    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
-      switch (std::min<int64_t>(4, j.n - b0)) {
-        case 1: bf16_rows_group<1>(j, r, e, b0, vec); break;
-        case 2: bf16_rows_group<2>(j, r, e, b0, vec); break;
-        case 3: bf16_rows_group<3>(j, r, e, b0, vec); break;
-        default: bf16_rows_group<4>(j, r, e, b0, vec); break;
+// The one row loop of the three GEMV kernels: rows [begin, end) in blocks of `block` rows,
+// each block over the inputs in groups, G<NB>::run(j, r, e, b0, vec) per (block, group). A
+// block is read from memory once and stays in cache for the groups after the first. The
+// inputs are split into ceil(n / 5) groups as even as possible: 5 inputs' accumulators for 4
+// weight rows still fit the 32 registers. Every (row, input) sum runs the same instructions
+// whatever group it is in, so a batch gives each input what it gets alone.
+template <template <int> class G, class Job>
+void rows_in_input_groups(const Job& j, int64_t begin, int64_t end, int64_t block, int64_t vec) {
+  const int64_t groups = (j.n + 4) / 5, size = (j.n + groups - 1) / groups;
+  for (int64_t r = begin; r < end; r += block) {
+    const int64_t e = std::min(end, r + block);
+    for (int64_t b0 = 0; b0 < j.n; b0 += size) {
+      switch (std::min(size, j.n - b0)) {
+        case 1: G<1>::run(j, r, e, b0, vec); break;
+        case 2: G<2>::run(j, r, e, b0, vec); break;
+        case 3: G<3>::run(j, r, e, b0, vec); break;
+        case 4: G<4>::run(j, r, e, b0, vec); break;
+        default: G<5>::run(j, r, e, b0, vec); break;
       }
     }
   }
+}
+
+template <int NB>
+struct Bf16Group {
+  static void run(const Bf16Job& j, int64_t r, int64_t e, int64_t b0, int64_t vec) { bf16_rows_group<NB>(j, r, e, b0, vec); }
+};
+
+void bf16_rows(void* ctx, int64_t begin, int64_t end) {
+  auto& j = *static_cast<Bf16Job*>(ctx);
+  rows_in_input_groups<Bf16Group>(j, begin, end, 64, j.in / 32 * 32);
 }
 
 struct F32Job {
@@ -168,21 +182,14 @@ __attribute__((target("avx512f"))) void fp32_rows_group(const F32Job& j, int64_t
   for (; r < end; ++r) fp32_block<1, NB>(j, r, b0, vec);
 }
 
-__attribute__((target("avx512f"))) void fp32_rows(void* ctx, int64_t begin, int64_t end) {
+template <int NB>
+struct Fp32Group {
+  static void run(const F32Job& j, int64_t r, int64_t e, int64_t b0, int64_t vec) { fp32_rows_group<NB>(j, r, e, b0, vec); }
+};
+
+void fp32_rows(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<F32Job*>(ctx);
-  const int64_t vec = j.in / 16 * 16;
-  constexpr int64_t kBlock = 32;
-  for (int64_t r = begin; r < end; r += kBlock) {
-    const int64_t e = std::min(end, r + kBlock);
-    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
-      switch (std::min<int64_t>(4, j.n - b0)) {
-        case 1: fp32_rows_group<1>(j, r, e, b0, vec); break;
-        case 2: fp32_rows_group<2>(j, r, e, b0, vec); break;
-        case 3: fp32_rows_group<3>(j, r, e, b0, vec); break;
-        default: fp32_rows_group<4>(j, r, e, b0, vec); break;
-      }
-    }
-  }
+  rows_in_input_groups<Fp32Group>(j, begin, end, 32, j.in / 16 * 16);
 }
 
 // K/V row element loads as fp32: either fp32 itself, or bf16 widened exactly (<< 16).
@@ -372,17 +379,21 @@ __attribute__((target("avx512f"))) void attend_group(const AttendJob<R>& j, int6
   }
 }
 
-// One head per call of the body, its queries in groups of up to 4. [O(n len width)]
+// One head per call of the body, its queries in groups of up to 6 (each group reads the
+// shared prefix once; 6 queries' accumulators still fit the 32 registers). [O(n len width)]
 template <class R, int NV>
 __attribute__((target("avx512f"))) void attend_heads(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<AttendJob<R>*>(ctx);
+  constexpr int64_t kGroup = 6;
   for (int64_t h = begin; h < end; ++h)
-    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
-      switch (std::min<int64_t>(4, j.n - b0)) {
+    for (int64_t b0 = 0; b0 < j.n; b0 += kGroup) {
+      switch (std::min<int64_t>(kGroup, j.n - b0)) {
         case 1: attend_group<R, NV, 1>(j, h, b0); break;
         case 2: attend_group<R, NV, 2>(j, h, b0); break;
         case 3: attend_group<R, NV, 3>(j, h, b0); break;
-        default: attend_group<R, NV, 4>(j, h, b0); break;
+        case 4: attend_group<R, NV, 4>(j, h, b0); break;
+        case 5: attend_group<R, NV, 5>(j, h, b0); break;
+        default: attend_group<R, NV, 6>(j, h, b0); break;
       }
     }
 }
@@ -488,21 +499,14 @@ __attribute__((target("avx512f,avx512bw,avx512vnni"))) void int8_rows_group(cons
   for (; r < end; ++r) int8_block<1, NB>(j, r, b0, vec);
 }
 
-__attribute__((target("avx512f,avx512bw,avx512vnni"))) void int8_rows(void* ctx, int64_t begin, int64_t end) {
+template <int NB>
+struct Int8Group {
+  static void run(const Int8Job& j, int64_t r, int64_t e, int64_t b0, int64_t vec) { int8_rows_group<NB>(j, r, e, b0, vec); }
+};
+
+void int8_rows(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<Int8Job*>(ctx);
-  const int64_t vec = j.in / 64 * 64;
-  constexpr int64_t kBlock = 64;
-  for (int64_t r = begin; r < end; r += kBlock) {
-    const int64_t e = std::min(end, r + kBlock);
-    for (int64_t b0 = 0; b0 < j.n; b0 += 4) {
-      switch (std::min<int64_t>(4, j.n - b0)) {
-        case 1: int8_rows_group<1>(j, r, e, b0, vec); break;
-        case 2: int8_rows_group<2>(j, r, e, b0, vec); break;
-        case 3: int8_rows_group<3>(j, r, e, b0, vec); break;
-        default: int8_rows_group<4>(j, r, e, b0, vec); break;
-      }
-    }
-  }
+  rows_in_input_groups<Int8Group>(j, begin, end, 64, j.in / 64 * 64);
 }
 
 struct Int8PartsJob {

@@ -192,7 +192,7 @@ TEST(ModelGemv, BatchedRowsEqualEachInputAloneBitForBit) {
   for (bool bf16 : {false, true})
     for (int64_t in : {33, 64, 1024})
       for (int64_t out : {5, 17, 130})
-        for (int64_t n : {1, 2, 3, 4, 5, 7, 9}) {
+        for (int64_t n : {1, 2, 3, 4, 5, 6, 7, 9, 11, 16}) {
           const size_t es = bf16 ? 2 : 4;
           std::vector<uint8_t> W(size_t(out * in) * es), b(size_t(out) * es), x(size_t(n * in) * es);
           auto fill = [&](std::vector<uint8_t>& v) {
@@ -227,7 +227,7 @@ TEST(ModelGemv, Int8KernelMatchesItsDefinitionAndBatches) {
   std::normal_distribution<float> normal(0.f, 1.f);
   for (int64_t in : {31, 64, 1000})
     for (int64_t out : {3, 17, 130})
-      for (int64_t n : {1, 4, 6}) {
+      for (int64_t n : {1, 4, 5, 6, 11}) {
         std::vector<uint16_t> W(static_cast<size_t>(out * in)), x(static_cast<size_t>(n * in)), b(static_cast<size_t>(out));
         for (auto& v : W) v = to_bf16(normal(gen));
         for (auto& v : x) v = to_bf16(normal(gen));
@@ -277,7 +277,7 @@ TEST(ModelGemv, AttendCachedBatchEqualsEachQueryAloneBitForBit) {
   torch::manual_seed(8);
   for (int64_t width : {48, 64})
     for (bool bf16 : {false, true})
-      for (int64_t n : {1, 3, 6}) {
+      for (int64_t n : {1, 3, 5, 6, 7, 13}) {
         const int64_t heads = 3, prefix = 37, tail = 20, slots = prefix + n * tail;
         const auto dtype = bf16 ? torch::kBFloat16 : torch::kFloat;
         auto K = (torch::randn({heads, slots, width}) * 2).to(dtype), V = torch::randn({heads, slots, width}).to(dtype);
