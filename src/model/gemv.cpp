@@ -1,8 +1,6 @@
 // AVX-512 GEMV kernels for batch-1 decoding.
 #include "treemesh/model/gemv.hpp"
 
-#include "treemesh/util/spin_pool.hpp"
-
 #include <immintrin.h>
 
 // GCC 12 warns about the undefined upper half inside _mm512_reduce_add_ps itself
@@ -11,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <vector>
 #ifdef _OPENMP
@@ -724,9 +723,22 @@ void int8_row_sums(const int8_t* Wq, int64_t out, int64_t in, int32_t* sums) {
 
 void split_rows_parallel(int64_t rows, int threads, int64_t align, void* ctx, RowBody body) {
 #ifdef _OPENMP
-  if (omp_in_parallel()) return body(ctx, 0, rows);  // already one of several threads
+  const int64_t units = (rows + align - 1) / align;
+  const int n = int(std::min<int64_t>(threads, units));
+  if (n >= 2 && rows >= 2 * align && !omp_in_parallel()) {
+#pragma omp parallel num_threads(n)
+    {
+      const int t = omp_get_thread_num(), m = omp_get_num_threads();
+      // contiguous ranges of whole align-row units, as even as the units allow
+      const int64_t b = std::min(rows, units * t / m * align), e = std::min(rows, units * (t + 1) / m * align);
+      if (b < e) body(ctx, b, e);
+    }
+    return;
+  }
 #endif
-  spin_pool_run(rows, threads, align, ctx, body);
+  (void)threads;
+  (void)align;
+  body(ctx, 0, rows);
 }
 
 bool gemv_available_fp32() { return __builtin_cpu_supports("avx512f"); }

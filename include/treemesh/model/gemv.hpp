@@ -68,10 +68,9 @@ void int8_row_sums(const int8_t* Wq, int64_t out, int64_t in, int32_t* sums);
 // quantize_rows_int8 (the per-row rule these kernels read) is in ckpt/int8_weights.hpp.
 
 // A RowSplitter body over [0, rows) run as one contiguous range per thread, ranges made of
-// whole `align`-row units, on the decode worker pool (util/spin_pool.hpp: workers spin
-// briefly, yielding, between regions, then sleep; LibTorch's at::parallel_for costs about a
-// third of the GEMV bandwidth here, and libgomp's passive wait a futex wake-up per region);
-// serial inside an OpenMP parallel region or for fewer than 2 * align rows. [O(1) + the body]
+// whole `align`-row units, in one OpenMP parallel region (LibTorch's at::parallel_for costs
+// about a third of the GEMV bandwidth here); serial without OpenMP, inside a parallel region
+// or for fewer than 2 * align rows. [O(1) + the body]
 void split_rows_parallel(int64_t rows, int threads, int64_t align, void* ctx, void (*body)(void*, int64_t, int64_t));
 
 // A layer's K and V as the batched decode kernels read them: per head `slots` rows of
