@@ -474,7 +474,7 @@ __attribute__((target("avx512f,avx512bw,avx512vnni"))) inline void int8_block(co
     for (int b = 0; b < NB; ++b) xv[b] = _mm512_loadu_si512(x0 + b * in + i);
 #pragma GCC unroll 16
     for (int k = 0; k < R; ++k) {
-      _mm_prefetch(reinterpret_cast<const char*>(w0 + k * in + i + 1024), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(w0 + (k + R) * in + i), _MM_HINT_T0);  // the next block
       const __m512i wv = _mm512_loadu_si512(w0 + k * in + i);
 #pragma GCC unroll 16
       for (int b = 0; b < NB; ++b) acc[k][b] = _mm512_dpbusd_epi32(acc[k][b], xv[b], wv);
@@ -494,6 +494,8 @@ template <int NB>
 __attribute__((target("avx512f,avx512bw,avx512vnni"))) void int8_rows_group(const Int8Job& j, int64_t begin,
                                                                              int64_t end, int64_t b0, int64_t vec) {
   int64_t r = begin;
+  if constexpr (NB <= 2)  // 8 rows at once: more memory streams in flight for short int8 rows
+    for (; r + 8 <= end; r += 8) int8_block<8, NB>(j, r, b0, vec);
   for (; r + 4 <= end; r += 4) int8_block<4, NB>(j, r, b0, vec);
   for (; r < end; ++r) int8_block<1, NB>(j, r, b0, vec);
 }
