@@ -34,6 +34,12 @@ void quantize_rows_int8(const uint16_t* W, int64_t out, int64_t in, int8_t* Wq, 
 
 void dequantize_rows_int8(const int8_t* Wq, const float* scale, int64_t out, int64_t in, DType to, void* dst) {
   if (!dtype_is_floating(to)) fail("int8 weights: cannot dequantize to {}", dtype_name(to));
+  if (to == DType::BFloat16) {  // the common case, without convert_floats' per-element dispatch
+    auto* out16 = static_cast<uint16_t*>(dst);
+    for (int64_t r = 0; r < out; ++r)
+      for (int64_t i = 0; i < in; ++i) out16[r * in + i] = float_to_bfloat16(float(Wq[r * in + i]) * scale[r]);
+    return;
+  }
   std::vector<float> row(static_cast<size_t>(in));
   const size_t step = static_cast<size_t>(in) * static_cast<size_t>(dtype_size(to));
   for (int64_t r = 0; r < out; ++r) {

@@ -629,11 +629,16 @@ int64_t quantize_for_decoding(TreeMeshGPTImpl& m) {
     if (g_int8.count(W.unsafeGetTensorImpl())) continue;  // done already (or loaded from an int8 file)
     auto Wc = W.contiguous();
     auto Wq = torch::empty({out, in}, torch::kInt8), scale = torch::empty({out}, torch::kFloat);
-    quantize_rows_int8(reinterpret_cast<const uint16_t*>(Wc.data_ptr()), out, in, Wq.data_ptr<int8_t>(),
-                       scale.data_ptr<float>());
-    // every other path (the prefill's GEMMs, scoring) runs the same quantized weights
     auto deq = torch::empty({out, in}, torch::kBFloat16);
-    dequantize_rows_int8(Wq.data_ptr<int8_t>(), scale.data_ptr<float>(), out, in, DType::BFloat16, deq.data_ptr());
+    const auto* w16 = reinterpret_cast<const uint16_t*>(Wc.data_ptr());
+    int8_t* q = Wq.data_ptr<int8_t>();
+    float* sc = scale.data_ptr<float>();
+    auto* d16 = reinterpret_cast<uint16_t*>(deq.data_ptr());
+    at::parallel_for(0, out, 64, [&](int64_t r0, int64_t r1) {  // rows are independent
+      quantize_rows_int8(w16 + r0 * in, r1 - r0, in, q + r0 * in, sc + r0);
+      // every other path (the prefill's GEMMs, scoring) runs the same quantized weights
+      dequantize_rows_int8(q + r0 * in, sc + r0, r1 - r0, in, DType::BFloat16, d16 + r0 * in);
+    });
     W.copy_(deq);
     register_int8_locked(W, Wq, scale);
   }
