@@ -56,8 +56,9 @@ std::shared_ptr<Cached> model_for(const std::string& spec, const std::string& dt
   if (!slot) {
     auto c = std::make_shared<Cached>();
     LoadOptions o;
-    o.dtype = dtype == "bf16" ? torch::kBFloat16 : torch::kFloat;
+    o.dtype = dtype == "fp32" ? torch::kFloat : torch::kBFloat16;
     c->loaded = load_model_spec(spec, o);
+    if (dtype == "int8") quantize_for_decoding(*c->loaded.model);  // as generate --dtype int8
     slot = c;
   }
   return slot;
@@ -100,7 +101,8 @@ PYBIND11_MODULE(_torch, m) {
         for (size_t i = 0; i < pts.size(); ++i)
           for (float c : pts[i])
             if (!std::isfinite(c)) raise(PyExc_ValueError, "points[" + std::to_string(i) + "] is not finite");
-        if (dtype != "bf16" && dtype != "fp32") raise(PyExc_ValueError, "dtype must be 'bf16' or 'fp32', got '" + dtype + "'");
+        if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
+          raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
         if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
         std::string message;
         Generated g;

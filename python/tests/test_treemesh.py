@@ -215,6 +215,20 @@ def test_generate_with_the_tiny_model(tmp_path):
     assert os.path.isfile(path) and source in ("installed default", "source tree default", "$TREEMESH_MODEL")
 
 
+def test_generate_int8_equals_an_int8_weights_file(tmp_path):
+    # dtype="int8" quantizes the bundled model at load; the file convert-weights --dtype int8
+    # writes decodes the same numbers as stored (in bf16, its default), so the meshes match.
+    q8 = str(tmp_path / "model_int8.safetensors")
+    bundled = os.path.join(SRC, "models", "default", "model.tmw")
+    subprocess.run([CLI, "convert-weights", bundled, "-o", q8, "--dtype", "int8"], check=True, capture_output=True)
+    P = treemesh.sample_points(*treemesh.read_mesh(NUT), 2048, seed=0).astype(np.float32)
+    V, F, info = treemesh.generate(P, model=bundled, seed=0, max_steps=200, dtype="int8", threads=1)
+    V8, F8, _ = treemesh.generate(P, model=q8, seed=0, max_steps=200, threads=1)
+    assert info["steps"] > 0 and np.array_equal(V, V8) and np.array_equal(F, F8)
+    with pytest.raises(ValueError, match="dtype must be"):
+        treemesh.generate(P, model=bundled, dtype="int4")
+
+
 def test_installed_package_imports_and_finds_the_installed_model(tmp_path):
     # The README's install, `cmake --install build --prefix ~/.local`, with HOME a fresh folder:
     # the package lands in that user's site-packages and imports with no PYTHONPATH.
