@@ -141,7 +141,7 @@ int run_bench(const BenchArgs& a) {
   const int64_t P = a.prefix, Q = cfg.num_classes();
   const int64_t last = *std::max_element(starts.begin(), starts.end()) + a.window;
   const int64_t N = std::max<int64_t>(1, a.batch);
-  if (a.int8 && (!a.bf16 || !dev.is_cpu())) usage_fail("--int8: needs --bf16 on the CPU (int8 decode weights widen to bf16)");
+  if (a.int8 && (!a.bf16 || !dev.is_cpu())) usage_fail("--int8: needs --bf16 on the CPU (int8 decoding runs a bf16 model)");
   KVCache cache;
   cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + last, torch::TensorOptions().dtype(dtype).device(dev), N, P);
   // The prefix: the point encoder over the model's input points, then the prefill through the

@@ -1,7 +1,7 @@
 #pragma once
 // Matrix-vector products for decoding on the CPU (one sequence, or a few decoded together):
 // y = W x + b with W [out, in] row-major (bf16, fp32, or int8 with per-row scales), streamed
-// once with AVX-512 (bf16 pairs via vdpbf16ps, or fp32 FMA), rows split over the intra-op
+// once with AVX-512 (bf16 pairs via vdpbf16ps, fp32 FMA, or int8 via VNNI vpdpbusd), rows split over the intra-op
 // threads; the decode attention and the prefill's softmax. LibTorch's bf16/fp32 GEMV reaches a fraction of the memory
 // bandwidth on small core counts; decoding is one read of all weights per token, so this is
 // the whole decode cost. Torch-free; callers fall back to torch::linear when
