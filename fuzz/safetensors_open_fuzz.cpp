@@ -30,6 +30,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   try {
     auto src = treemesh::WeightsSource::open(path);
+    for (const auto& t : src.tensors())
+      if (src.int8_scale(t)) {  // int8 weights with their scales: dequantized (numel <= file bytes)
+        std::vector<float> w(static_cast<size_t>(t.numel()));
+        src.read_as(t, treemesh::DType::Float32, w.data(), w.size() * sizeof(float));
+      }
     (void)src.model_config();
     src.check_point_embed_basis();
   } catch (const treemesh::Error&) {
