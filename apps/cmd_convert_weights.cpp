@@ -73,8 +73,8 @@ int run(const Options& o) {
     WeightsTensor w;
     w.name = t.name;
     w.shape = t.shape;
-    w.dtype = q ? DType::Int8 : stored_dtype(t.name, src.int8_scale(t) ? DType::BFloat16 : t.dtype, keep ? t.dtype : target);
-    if (src.int8_scale(t) && !q) w.dtype = keep ? DType::BFloat16 : target;
+    // an int8 source written as floats: only with a float --dtype (keep keeps int8)
+    w.dtype = q ? DType::Int8 : src.int8_scale(t) ? target : stored_dtype(t.name, t.dtype, keep ? t.dtype : target);
     table.push_back(std::move(w));
     if (q) table.push_back({int8_scale_name(t.name), DType::Float32, {t.shape[0]}});
     in_bytes += t.bytes();

@@ -518,17 +518,24 @@ struct Int8PartsJob {
   int64_t in, n;
 };
 
+// Several matrices' rows numbered one after another (one parallel region covers them all):
+// run(part, b, e) for the share of [begin, end) in each part, as rows local to it. [O(count)]
+template <class Part, class Run>
+void for_part_ranges(const Part* parts, int count, int64_t begin, int64_t end, Run run) {
+  int64_t offset = 0;
+  for (int i = 0; i < count && offset < end; offset += parts[i].out, ++i) {
+    const int64_t b = std::max(begin, offset), e = std::min(end, offset + parts[i].out);
+    if (b < e) run(parts[i], b - offset, e - offset);
+  }
+}
+
 void int8_parts_rows(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<Int8PartsJob*>(ctx);
-  int64_t offset = 0;
-  for (int i = 0; i < j.count && offset < end; offset += j.parts[i].out, ++i) {
-    const GemvInt8Part& p = j.parts[i];
-    const int64_t b = std::max(begin, offset), e = std::min(end, offset + p.out);
-    if (b >= e) continue;
+  for_part_ranges(j.parts, j.count, begin, end, [&](const GemvInt8Part& p, int64_t b, int64_t e) {
     Int8Job g{p.W, p.scale, p.row_sum, j.xu, j.sx, static_cast<const uint16_t*>(p.b), static_cast<uint16_t*>(p.y),
               j.in, j.n, p.out};
-    int8_rows(&g, b - offset, e - offset);
-  }
+    int8_rows(&g, b, e);
+  });
 }
 
 // Each input row's scale (max |x| / 127, 1 for zeros) and x / scale rounded to nearest even,
@@ -580,21 +587,17 @@ struct PartsJob {
 
 void parts_rows(void* ctx, int64_t begin, int64_t end) {
   auto& j = *static_cast<PartsJob*>(ctx);
-  int64_t offset = 0;
-  for (int i = 0; i < j.count && offset < end; offset += j.parts[i].out, ++i) {
-    const GemvPart& p = j.parts[i];
-    const int64_t b = std::max(begin, offset), e = std::min(end, offset + p.out);
-    if (b >= e) continue;
+  for_part_ranges(j.parts, j.count, begin, end, [&](const GemvPart& p, int64_t b, int64_t e) {
     if (j.bf16) {
       Bf16Job g{static_cast<const uint16_t*>(p.W), static_cast<const uint16_t*>(j.x),
                 static_cast<const uint16_t*>(p.b), static_cast<uint16_t*>(p.y), j.in, j.n, p.out};
-      bf16_rows(&g, b - offset, e - offset);
+      bf16_rows(&g, b, e);
     } else {
       F32Job g{static_cast<const float*>(p.W), static_cast<const float*>(j.x), static_cast<const float*>(p.b),
                static_cast<float*>(p.y), j.in, j.n, p.out};
-      fp32_rows(&g, b - offset, e - offset);
+      fp32_rows(&g, b, e);
     }
-  }
+  });
 }
 
 template <class R>

@@ -5,6 +5,7 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
 #include "treemesh/ckpt/safetensors_file.hpp"
@@ -72,15 +73,18 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
     const SourceTensor* scale = src.int8_scale(rec);
     if (!dtype_is_floating(rec.dtype) && !scale)
       fail("{}: tensor {} has non-floating dtype {}", path, rec.name, dtype_name(rec.dtype));
-    // one tensor at a time, converted while copying straight into the parameter
-    src.read_as(rec, file_dtype(p.scalar_type()), p.data_ptr(), size_t(p.numel()) * p.element_size());
-    if (scale && int8_decode) {
+    if (scale && int8_decode) {  // read once: the int8 values for the kernel, dequantized for the rest
       auto Wq = torch::empty(p.sizes(), torch::kInt8), s = torch::empty({p.size(0)}, torch::kFloat);
       src.read(rec, Wq.data_ptr(), size_t(Wq.numel()));
       src.read(*scale, s.data_ptr(), size_t(s.numel()) * sizeof(float));
+      dequantize_rows_int8(Wq.data_ptr<int8_t>(), s.data_ptr<float>(), p.size(0), p.size(1), DType::BFloat16,
+                           p.data_ptr());
       use_int8_decode_weights(p, Wq, s);
       ++out.int8_tensors;
+      continue;
     }
+    // one tensor at a time, converted while copying straight into the parameter
+    src.read_as(rec, file_dtype(p.scalar_type()), p.data_ptr(), size_t(p.numel()) * p.element_size());
   }
   if (opt.device != torch::Device(torch::kCPU)) out.model->to(opt.device);
   out.model->eval();
