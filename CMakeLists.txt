@@ -38,6 +38,12 @@ else()
 endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# The test scripts (scripts/test.sh, scripts/test-torch2.sh) turn this on: a warning in either
+# LibTorch configuration fails CI the same way. Off for users' builds (another compiler may warn).
+option(TREEMESH_WERROR "Treat compile warnings as errors" OFF)
+if(TREEMESH_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 # Sanitizers (scripts/test-sanitize.sh): any report ends the process, so a test that
 # over-reads or overflows fails instead of printing a warning.

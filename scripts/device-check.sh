@@ -7,14 +7,15 @@
 # weights and prints a summary. Everything it writes for the caller goes to OUT.
 #
 # Usage: scripts/device-check.sh [--device cuda|cpu] [--minutes M] [--build-dir DIR] [--out DIR]
-#                                [--emulate-bare] [--nccl]
+#                                [--emulate-bare] [--no-nccl]
 #   --device cpu     the dry run of every step on this machine's CPU (smaller benchmarks)
 #   --emulate-bare   configure as on a bare machine: Debian's packages are not looked for
-#   --nccl           also build the NCCL process group (TREEMESH_WITH_NCCL)
+#   --no-nccl        leave out the NCCL process group (built by default where the wheel has
+#                    nccl.h, as in build-torch2/)
 # Budget on one H100 (planned): build 2-3 min, tests and benchmarks 2 min, training M (3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-device=cuda minutes=3 build=build-device out=${OUT:-out/device-check} bare=0 nccl=0
+device=cuda minutes=3 build=build-device out=${OUT:-out/device-check} bare=0 nccl=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --device) device=$2; shift 2 ;;
@@ -23,6 +24,7 @@ while [ $# -gt 0 ]; do
     --out) out=$2; shift 2 ;;
     --emulate-bare) bare=1; shift ;;
     --nccl) nccl=1; shift ;;
+    --no-nccl) nccl=0; shift ;;
     *) echo "device-check: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -50,19 +52,20 @@ t0=$(date +%s)
 elapsed() { echo $(( $(date +%s) - t0 ))s; }
 jobs=$(nproc)
 
-# 1. configure and build
+# 1. configure and build: as scripts/build-torch2.sh configures build-torch2/ (scripts/torch2-config.sh),
+# against this machine's pip PyTorch, plus the vendored header-only packages
 torch_prefix=$(python3 -c 'import torch; print(torch.utils.cmake_prefix_path)' 2>/dev/null || true)
 generator=Ninja
 command -v ninja >/dev/null || generator="Unix Makefiles"
-cmake_args=(-S . -B "$build" -G "$generator" -DCMAKE_BUILD_TYPE=Release -DTREEMESH_VENDOR_DIR="$PWD/.device/vendor"
-            -DTREEMESH_BUILD_BENCH=OFF -DTREEMESH_BUILD_FUZZ=OFF)
-[ -n "$torch_prefix" ] && cmake_args+=(-DCMAKE_PREFIX_PATH="$torch_prefix")
-if [ "$device" != cpu ]; then
-  # the pip LibTorch's CMake config enables CUDA: name the GPU generation (Hopper) for it
-  cmake_args+=(-DTORCH_CUDA_ARCH_LIST=9.0 -DCMAKE_CUDA_ARCHITECTURES=90)
-  if ! command -v nvcc >/dev/null && [ -x /usr/local/cuda/bin/nvcc ]; then export PATH=$PATH:/usr/local/cuda/bin; fi
+cmake_args=(-S . -B "$build" -G "$generator" -DTREEMESH_VENDOR_DIR="$PWD/.device/vendor"
+            -DTREEMESH_BUILD_PYTHON=OFF -DTREEMESH_BUILD_BENCH=OFF -DTREEMESH_BUILD_TESTS=ON -DTREEMESH_BUILD_FUZZ=OFF)
+if [ -n "$torch_prefix" ]; then
+  . scripts/torch2-config.sh
+  torch_root=$(dirname "$(dirname "$torch_prefix")")
+  [ "$nccl" = 1 ] && [ ! -f "$(dirname "$torch_root")/nvidia/nccl/include/nccl.h" ] && nccl=0  # a CPU wheel
+  torch2_cmake_args "$torch_root" "$([ "$nccl" = 1 ] && echo nccl)"
+  cmake_args+=("${TORCH2_ARGS[@]}")
 fi
-[ "$nccl" = 1 ] && cmake_args+=(-DTREEMESH_WITH_NCCL=ON)
 if [ "$bare" = 1 ]; then
   for p in fmt nlohmann_json CLI11 nanoflann GTest assimp meshoptimizer Qhull PNG LibArchive Open3D benchmark; do
     cmake_args+=(-DCMAKE_DISABLE_FIND_PACKAGE_$p=ON)

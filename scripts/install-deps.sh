@@ -9,14 +9,13 @@ PKGS=(
   libtorch-dev libopenblas0-openmp libtcmalloc-minimal4 libgoogle-perftools-dev
   libqhull-dev libopen3d-dev chromium libgloo-dev libarchive-dev
   assimp-testmodels
+  # the viewer bundle of `treemesh view` (scripts/build-web.sh): three.js r111 and esbuild
+  libjs-three esbuild
   # the Python module (python/, docs/python.md) and its tests (python3-yaml: the model-card check)
   pybind11-dev python3-pybind11 python3-pytest python3-numpy python3-dev python3-yaml
   # clang and its runtime (libFuzzer, sanitizers) build the fuzz programs: scripts/fuzz.sh
   clang libclang-rt-14-dev
 )
-# node and npm bundle three.js for `treemesh view` (scripts/build-web.sh); any node >= 18
-# will do, so Debian's is installed only when none is on PATH.
-command -v npm >/dev/null 2>&1 || PKGS+=(nodejs npm)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

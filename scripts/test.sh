@@ -7,7 +7,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
-scripts/build.sh -DTREEMESH_BUILD_TESTS=ON -DTREEMESH_BUILD_BENCH=ON  # ON: a quickstart build may have turned them off
+# ON: a quickstart build may have turned them off; warnings fail the build here (not for users)
+scripts/build.sh -DTREEMESH_BUILD_TESTS=ON -DTREEMESH_BUILD_BENCH=ON -DTREEMESH_WERROR=ON
 ctest --test-dir build --output-on-failure --timeout 600 -j 2 "$@"
 if [ "${TREEMESH_SANITIZE_TESTS:-1}" = 1 ]; then
   scripts/test-sanitize.sh

@@ -285,12 +285,17 @@ int run_generate(GenerateArgs a) {
     std::string trace;
     if (!a.trace.empty()) opt.trace = [&trace](const TraceStep& t) { trace += trace_line(t); };
     auto last_line = std::chrono::steady_clock::now();
+    bool first_face_shown = false;
     if (!a.quiet)
-      opt.progress = [tty, &last_line, samples = opt.samples](const GenerateProgress& p) {
-        // On a terminal: one line redrawn in place. On a pipe or file: a line every 5 s.
+      opt.progress = [tty, &last_line, &first_face_shown, samples = opt.samples](const GenerateProgress& p) {
+        // On a terminal: one line redrawn in place. On a pipe or file: a line when the first
+        // face is made (decoding runs: what a log reader or a supervising script waits for),
+        // then a line every 5 s.
         if (!tty) {
           auto now = std::chrono::steady_clock::now();
-          if (now - last_line < std::chrono::seconds(5)) return;
+          const bool first = !first_face_shown && p.faces > 0;
+          if (!first && (!first_face_shown || now - last_line < std::chrono::seconds(5))) return;
+          first_face_shown = true;
           last_line = now;
         }
         const std::string running =

@@ -15,17 +15,20 @@ std::vector<ViewPanel> comparison_panels(const std::vector<NamedMesh>& meshes, c
                                          const std::vector<Vec3>& points, const EvalOptions& options) {
   std::vector<ViewPanel> panels;
   if (!points.empty()) {
-    ViewPanel p{.name = "input points", .is_points = true, .points = points};
+    ViewPanel p;
+    p.name = "input points", p.is_points = true, p.points = points;
     p.legend = {{"points", points.size()}};
     panels.push_back(std::move(p));
   }
   if (ref) {
-    ViewPanel r{.name = ref->name + " (reference)", .mesh = ref->mesh};
+    ViewPanel r;
+    r.name = ref->name + " (reference)", r.mesh = ref->mesh;
     r.legend = count_legend(compute_mesh_stats(ref->mesh));
     panels.push_back(std::move(r));
   }
   for (const NamedMesh& nm : meshes) {
-    ViewPanel p{.name = nm.name, .mesh = nm.mesh};
+    ViewPanel p;
+    p.name = nm.name, p.mesh = nm.mesh;
     if (ref) {
       PairMetrics m = evaluate_pair(nm.mesh, ref->mesh, options);
       p.legend = count_legend(m.pred);

@@ -131,7 +131,7 @@ std::string base64_encode(const std::string& bytes) {
 std::string load_viewer_script() {
   std::string path = viewer_bundle_path();
   std::ifstream in(path, std::ios::binary);
-  if (!in) fail("{}: viewer script not found: run scripts/build-web.sh (needs node and npm) or set TREEMESH_VIEWER_JS", path);
+  if (!in) fail("{}: viewer script not found: run scripts/build-web.sh (Debian: libjs-three esbuild) or set TREEMESH_VIEWER_JS", path);
   std::ostringstream ss;
   ss << in.rdbuf();
   if (ss.str().empty()) fail("{}: viewer script is empty: rerun scripts/build-web.sh", path);

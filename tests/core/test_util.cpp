@@ -1,7 +1,12 @@
 #include "test_util.hpp"
 
+#include <poll.h>
 #include <sys/mman.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <chrono>
+#include <csignal>
 
 #include <cmath>
 #include <cstdio>
@@ -23,6 +28,52 @@ int run(const std::string& cmd, std::string* output) {
   while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
   int st = pclose(p);
   if (output) *output = out;
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+int run_and_signal_at_line(const std::string& cmd, const std::string& marker, int sig, int seconds,
+                           std::string* output) {
+  int fds[2];
+  if (::pipe(fds) != 0) return -1;
+  const pid_t pid = ::fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {  // exec: the signal reaches the command itself, not a shell around it
+    ::dup2(fds[1], 1), ::dup2(fds[1], 2), ::close(fds[0]), ::close(fds[1]);
+    const std::string line = "exec " + cmd;
+    ::execl("/bin/sh", "sh", "-c", line.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  std::string out;
+  size_t scanned = 0;  // out[0, scanned) holds no complete line with the marker
+  bool signalled = false, timed_out = false;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (!signalled && left.count() <= 0) {
+      timed_out = true;
+      ::kill(pid, SIGKILL);
+      signalled = true;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = ::poll(&p, 1, signalled ? 1000 : int(std::max<int64_t>(1, left.count())));
+    if (ready < 0) break;
+    if (ready == 0) continue;
+    char buf[4096];
+    const ssize_t n = ::read(fds[0], buf, sizeof buf);
+    if (n <= 0) break;  // end of output: the command closed it or exited
+    out.append(buf, size_t(n));
+    for (size_t nl; !signalled && (nl = out.find('\n', scanned)) != std::string::npos; scanned = nl + 1)
+      if (out.substr(scanned, nl - scanned).find(marker) != std::string::npos) {
+        ::kill(pid, sig);
+        signalled = true;
+      }
+  }
+  ::close(fds[0]);
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  if (output) *output = out;
+  if (timed_out) return -1;
   return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
 }
 

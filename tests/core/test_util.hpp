@@ -44,6 +44,12 @@ inline std::multiset<PositionFace> position_faces(const std::vector<IVec3>& V, c
 // Runs a shell command, returns exit status; stdout+stderr go to *output.
 int run(const std::string& cmd, std::string* output = nullptr);
 std::string temp_dir();  // fresh per call
+// Runs a shell command (stdout+stderr read line by line) and sends it `sig` once a line
+// containing `marker` has been printed: an interrupt at a known point of the run, not after a
+// fixed delay that a slower machine overruns. Returns the exit status as run() does (128 + N
+// for signal N), or -1 when no such line came within `seconds` (the process is then killed).
+int run_and_signal_at_line(const std::string& cmd, const std::string& marker, int sig, int seconds,
+                           std::string* output = nullptr);
 
 // A copy of some bytes placed so that they end exactly where an unreadable page begins:
 // reading one byte past the end faults at once, with or without a sanitizer (an exact-size

@@ -3,6 +3,7 @@
 // errors. Through the CLI (the light `treemesh`, which hands generate to treemesh-full).
 #include <gtest/gtest.h>
 
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 
@@ -85,14 +86,15 @@ TEST(CliGenerate, OutputCheckedBeforeAnyWork) {
 }
 
 // SIGTERM (what `timeout` and job schedulers send) writes the mesh generated so far,
-// atomically, and exits 143.
+// atomically, and exits 143. Sent once the first progress line says a face exists, however
+// slow the machine is to get there.
 TEST(CliGenerate, SigtermWritesThePartialMesh) {
   const std::string dir = test::temp_dir();
   std::string out;
-  const int status = test::run("timeout --preserve-status -s TERM 6 " + test::cli() + " generate " + kNut + " -o " + dir +
-                                   "/partial.obj --model random:small:1 --ignore-eos --max-steps 20000 -q 2>&1",
-                               &out);
-  ASSERT_EQ(status, 143) << out;  // --preserve-status: the child's own status
+  const int status = test::run_and_signal_at_line(test::cli() + " generate " + kNut + " -o " + dir +
+                                                      "/partial.obj --model random:small:1 --ignore-eos --max-steps 20000",
+                                                  "faces ", SIGTERM, 300, &out);
+  ASSERT_EQ(status, 143) << out;
   const Mesh m = read_mesh(dir + "/partial.obj");
   EXPECT_GT(m.F.size(), 0u);
   EXPECT_NE(out.find("stopped by interrupted"), std::string::npos) << out;

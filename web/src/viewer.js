@@ -1,10 +1,16 @@
 // treemesh viewer: reads the scene JSON embedded in the page (<script id="treemesh-data">)
 // and shows each mesh / point cloud in its own canvas with one shared orbit camera.
-// Bundled with three.js into dist/treemesh-viewer.js by `npm run build`.
+// Bundled with three.js r111 (Debian's libjs-three) into dist/treemesh-viewer.js by
+// scripts/build-web.sh.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
 const BACKGROUND = 0xf4f5f7;
+// r111 shades in whatever space its colors are given and writes the result unencoded. The
+// page is lit as three.js >= r155 lights it (the look the viewer was designed with): sRGB
+// colors made linear, physically based light units, sRGB-like output (gamma 2.2). The
+// background is a clear color, written as it is.
+function linearColor(hex) { return new THREE.Color(hex).convertSRGBToLinear(); }
 const report = { errors: [], canvases: [] };
 
 function recordError(message) {
@@ -36,14 +42,14 @@ function buildObject(panel) {
   if (panel.kind === 'points') {
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.Float32BufferAttribute(panel.points, 3));
-    group.add(new THREE.Points(g, new THREE.PointsMaterial({ color: 0x2b5fad, size: 0.006 })));
+    group.add(new THREE.Points(g, new THREE.PointsMaterial({ color: linearColor(0x2b5fad), size: 0.006 })));
     return { group, wire };
   }
   const pos = panel.positions, faces = panel.faces;
   const flipped = new Set(panel.flipped || []);
   const nf = faces.length / 3;
   const p = new Float32Array(nf * 9), c = new Float32Array(nf * 9);
-  const base = new THREE.Color(0x9aafd7), bad = new THREE.Color(0xd62828);
+  const base = linearColor(0x9aafd7), bad = linearColor(0xd62828);
   for (let f = 0; f < nf; ++f) {
     const col = flipped.has(f) ? bad : base;
     for (let k = 0; k < 3; ++k) {
@@ -57,9 +63,9 @@ function buildObject(panel) {
   g.setAttribute('color', new THREE.BufferAttribute(c, 3));
   g.computeVertexNormals();
   group.add(new THREE.Mesh(g, new THREE.MeshLambertMaterial({ vertexColors: true, side: THREE.FrontSide })));
-  group.add(new THREE.Mesh(g, new THREE.MeshLambertMaterial({ color: 0xeb8c3c, side: THREE.BackSide })));
+  group.add(new THREE.Mesh(g, new THREE.MeshLambertMaterial({ color: linearColor(0xeb8c3c), side: THREE.BackSide })));
   wire = new THREE.LineSegments(new THREE.WireframeGeometry(g),
-    new THREE.LineBasicMaterial({ color: 0x283040, transparent: true, opacity: 0.55 }));
+    new THREE.LineBasicMaterial({ color: linearColor(0x283040), transparent: true, opacity: 0.55 }));
   group.add(wire);
   return { group, wire };
 }
@@ -102,6 +108,9 @@ function main() {
     host.append(cell);
     const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
     renderer.setPixelRatio(1);
+    renderer.physicallyCorrectLights = true;
+    renderer.gammaOutput = true;
+    renderer.gammaFactor = 2.2;
     const scene = new THREE.Scene();
     scene.background = new THREE.Color(BACKGROUND);
     scene.add(new THREE.AmbientLight(0xffffff, 0.9));
