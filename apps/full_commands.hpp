@@ -19,7 +19,7 @@ inline constexpr FullCommand kFullCommands[] = {
     {"train", "Train a TreeMeshGPT model from a dataset (resumable; data-parallel via RANK/WORLD_SIZE)"},
     {"score", "teacher-forced loss and perplexity of meshes under a model (--by-target: what it has learned)"},
     {"bench decode", "decode tokens/s after a 2048-token prefix (random weights)"},
-    {"bench train", "training tokens/s, GFLOP/s against a measured bf16 GEMM peak, and time per phase"},
+    {"bench train", "training tokens/s in bf16 and fp32, GFLOP/s against measured GEMM peaks, and time per phase"},
     {"bench quality", "baselines + generations vs references: report folder with tables, renders, pages"},
     {"bench-quality", ""},  // the old spelling of `bench quality`, hidden from --help
     {"baseline", "build a baseline mesh: decimate | poisson | ball-pivot | hull"},

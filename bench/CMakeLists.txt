@@ -11,5 +11,5 @@ endforeach()
 # Generated test shapes (tori of a given face count) live with the tests.
 if(TARGET tokenizer_bench)
   target_sources(tokenizer_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/core/primitives.cpp)
-  target_include_directories(tokenizer_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/core)
+  target_include_directories(tokenizer_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/core ${PROJECT_BINARY_DIR}/generated)
 endif()

@@ -2,6 +2,8 @@
 // tori of 1k..1M faces. Reports faces/s as items_per_second.
 #include <benchmark/benchmark.h>
 
+#include "treemesh_build_paths.h"  // TREEMESH_SHARED_DIR
+
 #include "treemesh/mesh/io.hpp"
 #include "primitives.hpp"
 #include "treemesh/mesh/quantize.hpp"

@@ -10,6 +10,7 @@
 # Usage: scripts/build-torch2.sh [extra cmake -D options]     (BUILD_DIR=... for another folder)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/ccache-env.sh
 build=${BUILD_DIR:-build-torch2}
 prefix=$(scripts/install-libtorch2.sh | tail -1)  # .../site-packages/torch/share/cmake
 torch_root=$(dirname "$(dirname "$prefix")")      # .../site-packages/torch

@@ -3,6 +3,7 @@
 # Usage: scripts/build.sh [extra cmake -D options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/ccache-env.sh
 # The viewer bundle (Debian's three.js and esbuild) is built once; `treemesh view` inlines it.
 if [ ! -f web/dist/treemesh-viewer.js ] && command -v esbuild >/dev/null 2>&1; then
   scripts/build-web.sh > build-web.log 2>&1 || { cat build-web.log; exit 1; }

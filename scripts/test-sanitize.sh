@@ -6,6 +6,7 @@
 # -R 'CkptHostile|DecodeFuzz|GameFormats|fuzz_replay' for the hostile-input tests only]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/ccache-env.sh
 scripts/install-deps.sh
 cmake -S . -B build-asan -G Ninja -DTREEMESH_SANITIZE=ON -DTREEMESH_WITH_TORCH=OFF \
   -DTREEMESH_BUILD_BENCH=OFF > build-asan-configure.log 2>&1 || { cat build-asan-configure.log; exit 1; }

@@ -38,11 +38,11 @@ treemesh_core_optional(meshoptimizer mesh/decimate.cpp meshoptimizer::meshoptimi
 treemesh_core_optional(Qhull eval/convex_hull.cpp Qhull::qhull_r)
 treemesh_core_optional(PNG eval/png_codec.cpp PNG::PNG)
 treemesh_core_optional(LibArchive data/archive.cpp LibArchive::LibArchive)
-target_compile_definitions(treemesh_core PUBLIC $<BUILD_INTERFACE:TREEMESH_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared">)
 # The source tree, for the default model and viewer bundle of a binary run from its build
-# folder (an installed one finds PREFIX/share/treemesh relative to itself: install_paths.hpp).
+# folder (an installed one finds PREFIX/share/treemesh relative to itself: install_paths.hpp),
+# from the generated treemesh_build_paths.h (see the top CMakeLists.txt).
 set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/util/install_paths.cpp APPEND PROPERTY
-  COMPILE_DEFINITIONS TREEMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  INCLUDE_DIRECTORIES ${PROJECT_BINARY_DIR}/generated)
 # Open3D lives in the object library treemesh_open3d, whose one file registers itself as the
 # reconstruction backend: linked into treemesh-full and the tests, not into the light CLI.
 find_package(Open3D QUIET)

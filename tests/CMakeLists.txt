@@ -6,14 +6,11 @@ target_link_libraries(treemesh_core_tests PRIVATE treemesh_core GTest::gtest_mai
 if(TARGET treemesh_open3d)  # the Poisson / ball-pivoting baselines' tests
   target_link_libraries(treemesh_core_tests PRIVATE treemesh_open3d)
 endif()
-target_include_directories(treemesh_core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(treemesh_core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 if(LibArchive_FOUND)  # data_archive_test writes its packages with libarchive
   target_link_libraries(treemesh_core_tests PRIVATE LibArchive::LibArchive)
   target_compile_definitions(treemesh_core_tests PRIVATE TREEMESH_HAVE_LIBARCHIVE=1)
 endif()
-target_compile_definitions(treemesh_core_tests PRIVATE
-  TREEMESH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
-  TREEMESH_CLI="$<TARGET_FILE:treemesh>")
 add_dependencies(treemesh_core_tests treemesh)
 gtest_discover_tests(treemesh_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 
@@ -26,11 +23,7 @@ function(treemesh_torch_test_program name dir label)
   endif()
   add_executable(${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/core/test_util.cpp)
   target_link_libraries(${name} PRIVATE treemesh_torch GTest::gtest_main)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_definitions(${name} PRIVATE
-    TREEMESH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
-    TREEMESH_CLI="$<TARGET_FILE:treemesh>"
-    TREEMESH_BUILD_DIR="${PROJECT_BINARY_DIR}")
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
   add_dependencies(${name} treemesh)
   if(TCMALLOC_LIB)
     target_link_options(${name} PRIVATE -Wl,--no-as-needed)

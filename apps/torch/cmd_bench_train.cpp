@@ -1,12 +1,14 @@
 // treemesh bench train --data DATASET: the trainer's speed on real samples. Runs `treemesh
 // train`'s own loop (train_model) for a few steps per variant on the same samples, and reports
 // tokens/s, achieved GFLOP/s (matrix products of the model, forward + backward = 3x forward)
-// against a bf16 GEMM peak measured in the same run, and where the step time goes.
+// against the GEMM peak of its precision measured in the same run, and where the step time
+// goes; bf16 autocast and fp32 side by side (the faster is what `train --precision auto` picks).
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -28,38 +30,22 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 struct BenchTrainArgs {
-  std::string data, preset = "small", attention = "split", device = "cpu";
+  std::string data, preset = "small", attention = "split", device = "cpu", precision = "both";
   int64_t batch = 1, accumulate = 4, steps = 8, warmup = 2, max_faces = 500, bucket_steps = 8;
   bool no_bucket = false, baseline = false, json = false;
   int threads = 0;  // 0: $TREEMESH_THREADS, else every core
   uint64_t seed = 0;
 };
 
-// The best bf16 GEMM rate of a few products at the decoder's shapes and a square one
-// (FLOP/s). The trainer's matmuls cannot beat this on the same machine. [O(seconds)]
-// On a GPU, a large square product is added (a GPU's peak needs big tiles).
-double measure_gemm_peak(int threads, const torch::Device& device) {
+// The best GEMM rate in `dtype` of a few products at the decoder's shapes and a square one
+// (FLOP/s). The trainer's matmuls in that precision cannot beat this on the same machine.
+// On a GPU, a large square product is added (a GPU's peak needs big tiles). [O(seconds)]
+double measure_gemm_peak(int threads, const torch::Device& device, torch::ScalarType dtype) {
   at::set_num_threads(threads);
-  torch::NoGradGuard ng;
   double best = 0;
   std::vector<std::array<int64_t, 3>> shapes = {{1024, 1024, 1024}, {1024, 256, 2048}, {1024, 1024, 256}};
   if (device.is_cuda()) shapes.push_back({8192, 8192, 8192});
-  for (auto [m, k, n] : shapes) {
-    auto o = torch::TensorOptions().dtype(torch::kBFloat16).device(device);
-    auto a = torch::randn({m, k}, o), b = torch::randn({k, n}, o);
-    for (int i = 0; i < 3; ++i) torch::mm(a, b);
-    synchronize(device);
-    int reps = 0;
-    const auto t0 = Clock::now();
-    double s = 0;
-    while (s < 0.3) {
-      auto c = torch::mm(a, b);
-      ++reps;
-      synchronize(device);
-      s = std::chrono::duration<double>(Clock::now() - t0).count();
-    }
-    best = std::max(best, 2.0 * double(m) * double(k) * double(n) * reps / s);
-  }
+  for (auto [m, k, n] : shapes) best = std::max(best, measure_gemm_rate(m, k, n, dtype, device, 0.3));
   return best;
 }
 
@@ -136,6 +122,12 @@ int run_bench_train(const BenchTrainArgs& a) {
   base.bucket_steps = a.bucket_steps;
   validate(base);
 
+  // the precisions to run: both (bf16 autocast and fp32, each measured), or one; auto is
+  // what `train` picks here
+  std::vector<std::string> precisions = {"bf16", "fp32"};
+  std::string auto_why;
+  const std::string auto_pick = resolve_precision("auto", device, &auto_why);
+  if (a.precision != "both") precisions = {a.precision == "auto" ? auto_pick : a.precision};
   std::vector<Variant> variants;
   if (a.baseline) {
     // the trainer as the bundled model was trained: attention over the full masked square,
@@ -143,11 +135,16 @@ int run_bench_train(const BenchTrainArgs& a) {
     Variant b{fmt::format("baseline (full, batch 1 x {})", a.batch * a.accumulate), base};
     b.cfg.attention = "full", b.cfg.bucket = false;
     b.cfg.batch = 1, b.cfg.accumulate = a.batch * a.accumulate;
+    b.cfg.precision = precisions[0];
     variants.push_back(b);
   }
-  variants.push_back({fmt::format("{}, batch {} x {}, bucket {}", a.attention, a.batch, a.accumulate,
-                                  a.no_bucket ? "off" : fmt::format("{} steps", a.bucket_steps)),
-                      base});
+  for (const std::string& p : precisions) {
+    Variant v{fmt::format("{}, {}, batch {} x {}, bucket {}", p, a.attention, a.batch, a.accumulate,
+                          a.no_bucket ? "off" : fmt::format("{} steps", a.bucket_steps)),
+              base};
+    v.cfg.precision = p;
+    variants.push_back(v);
+  }
 
   init_torch_threads(a.threads);
   const int threads = at::get_num_threads();
@@ -162,26 +159,38 @@ int run_bench_train(const BenchTrainArgs& a) {
   std::fprintf(stderr, "%s, %lld samples per step (batch %lld x %lld), %lld + %lld steps per variant\n",
                describe(base.model).c_str(), (long long)(a.batch * a.accumulate), (long long)a.batch,
                (long long)a.accumulate, (long long)a.warmup, (long long)a.steps);
-  double peak = measure_gemm_peak(threads, device);
+  // each precision's GEMM peak, the best seen before and after the runs
+  auto dtype_of = [](const std::string& p) { return p == "bf16" ? torch::kBFloat16 : torch::kFloat; };
+  std::map<std::string, double> peak;
+  for (const std::string& p : precisions) peak[p] = measure_gemm_peak(threads, device, dtype_of(p));  // every variant's
   std::vector<Measured> results;
   for (auto& v : variants) {
     std::fprintf(stderr, "bench train: running %s ...\n", v.name.c_str());
     results.push_back(run_variant(v, data, a.warmup));
-    peak = std::max(peak, measure_gemm_peak(threads, device));  // the best seen, before and after
+    double& pk = peak[v.cfg.precision];
+    pk = std::max(pk, measure_gemm_peak(threads, device, dtype_of(v.cfg.precision)));
   }
-  out["gemm_peak_gflops"] = peak / 1e9;
-  if (device.is_cuda())
-    std::printf("bf16 GEMM peak (measured on %s, best seen): %.0f GFLOP/s\n", describe_device(device).c_str(), peak / 1e9);
-  else
-    std::printf("bf16 GEMM peak (measured, %d threads, best seen): %.0f GFLOP/s\n", threads, peak / 1e9);
+  out["gemm_peak_gflops"] = peak.count("bf16") ? peak["bf16"] / 1e9 : peak.begin()->second / 1e9;
+  out["precision_auto"] = auto_pick;
+  out["precision_auto_reason"] = auto_why;
+  for (auto& [p, pk] : peak) {
+    out["gemm_peak_gflops_" + p] = pk / 1e9;
+    if (device.is_cuda())
+      std::printf("%s GEMM peak (measured on %s, best seen): %.0f GFLOP/s\n", p.c_str(), describe_device(device).c_str(),
+                  pk / 1e9);
+    else
+      std::printf("%s GEMM peak (measured, %d threads, best seen): %.0f GFLOP/s\n", p.c_str(), threads, pk / 1e9);
+  }
+  std::printf("train --precision auto here: %s (%s)\n", auto_pick.c_str(), auto_why.c_str());
   std::printf("%-42s %9s %9s %8s %8s %6s | %s\n", "variant", "tokens/s", "s/step", "GFLOP/s", "of peak", "pad%",
               "batch enc embed dec heads bwd opt wait (% of step)");
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   for (auto& m : results) {
     const double tps = double(m.tokens) / m.seconds, gf = m.flops / m.seconds / 1e9;
+    const double pk = peak[variants[size_t(&m - results.data())].cfg.precision];
     auto pct = [&](double s) { return 100.0 * s / m.seconds; };
     std::printf("%-42s %9.0f %9.3f %8.1f %7.1f%% %5.1f%% | %.0f %.0f %.0f %.0f %.0f %.0f %.0f %.0f\n", m.name.c_str(), tps,
-                m.seconds / double(m.steps), gf, 100 * gf * 1e9 / peak,
+                m.seconds / double(m.steps), gf, 100 * gf * 1e9 / pk,
                 100.0 * double(m.padded - m.tokens) / double(std::max<int64_t>(1, m.padded)), pct(m.batch),
                 pct(m.encoder), pct(m.embed), pct(m.decoder), pct(m.heads), pct(m.backward), pct(m.optimizer),
                 pct(m.wait));
@@ -191,7 +200,8 @@ int run_bench_train(const BenchTrainArgs& a) {
     r["seconds_per_step"] = m.seconds / double(m.steps);
     r["model_gflop_per_step"] = m.flops / double(m.steps) / 1e9;
     r["gflops"] = gf;
-    r["fraction_of_peak"] = gf * 1e9 / peak;
+    r["precision"] = variants[size_t(&m - results.data())].cfg.precision;
+    r["fraction_of_peak"] = gf * 1e9 / pk;
     r["padding_fraction"] = double(m.padded - m.tokens) / double(std::max<int64_t>(1, m.padded));
     r["phases_s"] = {{"batch", m.batch},     {"encoder", m.encoder},   {"embed", m.embed},
                      {"decoder", m.decoder}, {"heads", m.heads},       {"backward", m.backward},
@@ -199,7 +209,7 @@ int run_bench_train(const BenchTrainArgs& a) {
     rows.push_back(r);
   }
   if (results.size() == 2)
-    std::printf("speed-up: %.2fx tokens/s\n", (double(results[1].tokens) / results[1].seconds) /
+    std::printf("%s: %.2fx tokens/s\n", a.baseline ? "speed-up" : "fp32 / bf16", (double(results[1].tokens) / results[1].seconds) /
                                                   (double(results[0].tokens) / results[0].seconds));
   out["variants"] = rows;
   if (a.json) std::printf("%s\n", out.dump(2).c_str());
@@ -227,6 +237,10 @@ const bool registered = add_command(
       add_threads_option(sub, a->threads);
       sub.add_option("--device", a->device, "cpu or cuda[:N]")->capture_default_str();
       sub.add_option("--seed", a->seed, "sample order and model seed")->capture_default_str();
+      sub.add_option("--precision", a->precision,
+                     "both (bf16 autocast and fp32, side by side), auto (what train picks here), bf16 or fp32")
+          ->check(CLI::IsMember({"both", "auto", "bf16", "fp32"}))
+          ->capture_default_str();
       sub.add_flag("--json", a->json, "print the results as JSON too");
       return [a] {
         return run_bench_train(*a);

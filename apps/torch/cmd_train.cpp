@@ -57,6 +57,15 @@ class ConfigFlags {
     });
     return o;
   }
+  // A flag that sets a string `field` to `value` when given (--no-bf16: precision fp32).
+  CLI::Option* add_set(CLI::App& sub, const std::string& flag, std::string TrainConfig::*field, std::string value,
+                       const std::string& help) {
+    CLI::Option* o = sub.add_flag(flag, help);
+    setters_.push_back([o, field, value](TrainConfig& c) {
+      if (o->count()) c.*field = value;
+    });
+    return o;
+  }
   // Applies the flags that were given, in declaration order. [O(flags)]
   void apply(TrainConfig& c) const {
     for (auto& set : setters_) set(c);
@@ -165,7 +174,11 @@ const bool train_registered = cli::add_command(
       fresh.add(sub, "--seed", &TrainConfig::seed, "random seed (init, data order, augmentation)");
       fresh.add(sub, "--threads", &TrainConfig::threads, "LibTorch threads");
       sub.add_flag("--resume", a->resume, "continue the run in --out from its latest checkpoint");
-      fresh.add_off(sub, "--no-bf16", &TrainConfig::bf16, "fp32 forward instead of bf16 autocast");
+      run.add(sub, "--precision", &TrainConfig::precision,
+              "forward precision: bf16 autocast, fp32, or auto (default: bf16 on CUDA; on the CPU the faster, "
+              "measured at the start)")
+          ->check(CLI::IsMember({"auto", "bf16", "fp32"}));
+      run.add_set(sub, "--no-bf16", &TrainConfig::precision, "fp32", "the same as --precision fp32");
       fresh.add_off(sub, "--no-augment", &TrainConfig::augment, "no augmentation (memorization)");
       run.add_off(sub, "-q,--quiet", &TrainConfig::progress, "no progress line");
       run.add(sub, "--device", &TrainConfig::device,

@@ -1,10 +1,14 @@
 // Devices and autocast for LibTorch 1.13 and 2.x (see device.hpp).
 #include "treemesh/model/device.hpp"
 
+#include <chrono>
+
 #include <ATen/autocast_mode.h>
 #include <torch/cuda.h>
 #include <torch/torch.h>
 #include <torch/version.h>
+
+#include <fmt/format.h>
 
 #include "treemesh/error.hpp"
 
@@ -43,6 +47,49 @@ std::string describe_device(const torch::Device& d) {
 
 void synchronize(const torch::Device& d) {
   if (d.is_cuda()) torch::cuda::synchronize(d.index());
+}
+
+double measure_gemm_rate(int64_t m, int64_t k, int64_t n, torch::ScalarType dtype, const torch::Device& device,
+                         double seconds) {
+  using Clock = std::chrono::steady_clock;
+  torch::NoGradGuard ng;
+  auto o = torch::TensorOptions().dtype(dtype).device(device);
+  auto a = torch::randn({m, k}, o), b = torch::randn({k, n}, o);
+  torch::mm(a, b);  // first-call costs (packing buffers, kernel selection)
+  synchronize(device);
+  double best = 0, total = 0;
+  while (total < seconds) {
+    const auto t0 = Clock::now();
+    auto c = torch::mm(a, b);
+    synchronize(device);
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    total += s;
+    best = std::max(best, 2.0 * double(m) * double(k) * double(n) / std::max(s, 1e-9));
+  }
+  return best;
+}
+
+std::string resolve_precision(const std::string& precision, const torch::Device& device, std::string* why) {
+  if (precision == "bf16" || precision == "fp32") {
+    if (why) *why = "as asked";
+    return precision;
+  }
+  if (precision != "auto") fail("precision {}: expected auto, bf16 or fp32", precision);
+  if (device.is_cuda()) {
+    if (why) *why = "auto: bf16 on CUDA";
+    return "bf16";
+  }
+  // a decoder layer's feed-forward product at a training micro-batch's length
+  static const std::pair<double, double> rates = [] {
+    const torch::Device cpu(torch::kCPU);
+    return std::pair{measure_gemm_rate(512, 512, 2048, torch::kBFloat16, cpu, 0.15),
+                     measure_gemm_rate(512, 512, 2048, torch::kFloat, cpu, 0.15)};
+  }();
+  const bool bf16 = rates.first > 1.1 * rates.second;  // ties go to fp32: exact, and no casts
+  if (why)
+    *why = fmt::format("auto: bf16 GEMM {:.0f} GFLOP/s, fp32 {:.0f} GFLOP/s on this CPU", rates.first / 1e9,
+                       rates.second / 1e9);
+  return bf16 ? "bf16" : "fp32";
 }
 
 namespace {

@@ -40,7 +40,7 @@ std::string train_config_to_json(const TrainConfig& c) {
   j["weight_decay"] = c.weight_decay;
   j["eps"] = c.eps;
   j["clip"] = c.clip;
-  j["bf16"] = c.bf16;
+  j["precision"] = c.precision;
   j["attention"] = c.attention;
   j["bucket"] = c.bucket;
   j["bucket_steps"] = c.bucket_steps;
@@ -116,7 +116,11 @@ TrainConfig train_config_from_json(const std::string& text, const std::string& w
     else if (k == "weight_decay") number(c.weight_decay);
     else if (k == "eps") number(c.eps);
     else if (k == "clip") number(c.clip);
-    else if (k == "bf16") boolean(c.bf16);
+    else if (k == "precision") string(c.precision);
+    else if (k == "bf16") {  // the key before "precision"
+      need(v.is_boolean(), "true or false");
+      c.precision = v.get<bool>() ? "bf16" : "fp32";
+    }
     else if (k == "attention") string(c.attention);
     else if (k == "bucket") boolean(c.bucket);
     else if (k == "bucket_steps") integer(c.bucket_steps);
@@ -155,6 +159,8 @@ void validate(const TrainConfig& c) {
   need(c.schedule == "constant" || c.schedule == "cosine", "schedule must be 'constant' or 'cosine'");
   need(c.warmup >= 0, "warmup must be >= 0");
   need(c.attention == "split" || c.attention == "full", "attention must be 'split' or 'full'");
+  need(c.precision == "auto" || c.precision == "bf16" || c.precision == "fp32",
+       "precision must be 'auto', 'bf16' or 'fp32'");
   need(c.bucket_steps >= 1 && c.bucket_steps <= 4096, "bucket_steps must be in 1..4096");
   need(c.beta1 >= 0 && c.beta1 < 1 && c.beta2 >= 0 && c.beta2 < 1, "betas must be in [0, 1)");
   need(c.weight_decay >= 0, "weight_decay must be >= 0");

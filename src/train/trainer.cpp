@@ -465,7 +465,7 @@ LossSums accumulate_gradients(TreeMeshGPT& model, const std::vector<std::vector<
     r.padded_tokens += batch.kind.numel();
     LossParts parts;
     {
-      AutocastScope ac(cfg.bf16, model->dtype_probe().device());
+      AutocastScope ac(cfg.precision == "bf16", model->dtype_probe().device());
       parts = training_forward(*model, batch, fo);
     }
     t = Clock::now();
@@ -644,7 +644,7 @@ struct TrainRun {
       std::vector<const TrainingExample*> ptr;
       for (size_t j = i; j < std::min(val.size(), i + per); ++j) ptr.push_back(&val[j]);
       auto batch = make_training_batch(ptr, cfg.model.quant_bits);
-      AutocastScope ac(cfg.bf16, device);
+      AutocastScope ac(cfg.precision == "bf16", device);
       fo.cloud = CloudInput::Own;
       auto own = training_forward(*model, batch, fo);
       s.add(own, int64_t(ptr.size()));
@@ -766,7 +766,14 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
   c10::OptionalDeviceGuard on_device;
   if (device.is_cuda()) on_device.reset_device(device);
   if (!group || group->rank() == 0) prepare_run_folder(out_str, cfg);
-  TrainRun run(cfg, data, out_str, group, hooks, device);
+  // "auto" precision made concrete for this device (the run folder keeps the asked one, so a
+  // resume on another machine chooses again)
+  TrainConfig resolved = cfg;
+  std::string why;
+  resolved.precision = resolve_precision(cfg.precision, device, &why);
+  if (cfg.progress && (!group || group->rank() == 0))
+    std::fprintf(stderr, "train: precision %s (%s)\n", resolved.precision.c_str(), why.c_str());
+  TrainRun run(resolved, data, out_str, group, hooks, device);
   run.restore(resume, out_str);
 
   const SampleOptions so = sample_options(cfg);

@@ -8,6 +8,9 @@
 
 #include "treemesh/error.hpp"
 
+#if __has_include("treemesh_build_paths.h")
+#include "treemesh_build_paths.h"  // TREEMESH_SOURCE_DIR
+#endif
 #ifndef TREEMESH_SOURCE_DIR
 #define TREEMESH_SOURCE_DIR ""
 #endif

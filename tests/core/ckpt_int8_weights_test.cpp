@@ -20,11 +20,11 @@ using namespace treemesh;
 
 namespace {
 
-const std::string kBundled = std::string(TREEMESH_TEST_DATA) + "/../../models/default/model.tmw";
+const std::string kBundled = treemesh::test::fixtures_dir() + "/../../models/default/model.tmw";
 
 std::pair<int, std::string> run_cli(const std::string& args) {
   const std::string log = ckpt_test::scratch("int8_cli.log");
-  const int rc = std::system((std::string(TREEMESH_CLI) + " " + args + " > " + log + " 2>&1").c_str());
+  const int rc = std::system((treemesh::test::cli() + " " + args + " > " + log + " 2>&1").c_str());
   return {WEXITSTATUS(rc), ckpt_test::slurp(log)};
 }
 

@@ -21,7 +21,7 @@ namespace {
 
 std::pair<int, std::string> run_cli(const std::string& args) {
   const std::string log = ckpt_test::scratch("st_cli.log");
-  const int rc = std::system((std::string(TREEMESH_CLI) + " " + args + " > " + log + " 2>&1").c_str());
+  const int rc = std::system((treemesh::test::cli() + " " + args + " > " + log + " 2>&1").c_str());
   return {WEXITSTATUS(rc), ckpt_test::slurp(log)};
 }
 

@@ -18,7 +18,7 @@ namespace {
 // Runs the CLI; returns (exit status, stdout + stderr).
 std::pair<int, std::string> run_cli(const std::string& args) {
   const std::string log = ckpt_test::scratch("cli.log");
-  const int rc = std::system((std::string(TREEMESH_CLI) + " " + args + " > " + log + " 2>&1").c_str());
+  const int rc = std::system((treemesh::test::cli() + " " + args + " > " + log + " 2>&1").c_str());
   return {WEXITSTATUS(rc), ckpt_test::slurp(log)};
 }
 }  // namespace

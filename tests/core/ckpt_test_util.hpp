@@ -12,11 +12,12 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include "test_util.hpp"
 
 namespace ckpt_test {
 
 inline std::string fixture(const std::string& name) {
-  return std::string(TREEMESH_TEST_DATA) + "/ckpt/" + name;
+  return treemesh::test::fixtures_dir() + "/ckpt/" + name;
 }
 
 inline std::string slurp(const std::string& path) {

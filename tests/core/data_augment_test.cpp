@@ -7,12 +7,13 @@
 #include "treemesh/data/training_sample.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "test_util.hpp"
 
 namespace treemesh {
 namespace {
 
-const std::string kNut = std::string(TREEMESH_TEST_DATA) + "/../../examples/objaverse_nut.obj";
-const std::string kTire = std::string(TREEMESH_TEST_DATA) + "/dataset/real/stk_tire.spm";
+const std::string kNut = treemesh::test::fixtures_dir() + "/../../examples/objaverse_nut.obj";
+const std::string kTire = treemesh::test::fixtures_dir() + "/dataset/real/stk_tire.spm";
 
 TEST(Augment, DrawsFollowTheSpec) {
   std::mt19937_64 rng(1);

@@ -16,13 +16,14 @@
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/token/tree_sequence.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace treemesh {
 namespace {
 
-std::string corpus(const char* pkg) { return std::string(TREEMESH_TEST_DATA) + "/dataset/corpus/" + pkg; }
+std::string corpus(const char* pkg) { return treemesh::test::fixtures_dir() + "/dataset/corpus/" + pkg; }
 
 fs::path temp_dir(const std::string& name) {
   fs::path p = fs::temp_directory_path() / ("treemesh_data_build_" + name + "_" + std::to_string(getpid()));
@@ -220,7 +221,7 @@ TEST_F(DatasetBuild, CorruptShardAndMissingManifestAreErrors) {
 // stats` and `dataset export` with one line naming the sample and field: `stats` crashed on a
 // negative face count, and an offset near 2^64 wrapped past the bounds check into a 3 GB read.
 TEST_F(DatasetBuild, LyingManifestCountsAreRefusedThroughTheCli) {
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   for (const char* field : {"faces", "components", "offset", "length", "index"})
     for (const char* value : {"-5", "18446744070488326156", "1e300"}) {
       fs::path dir = temp_dir("lying");
@@ -247,7 +248,7 @@ TEST_F(DatasetBuild, LyingManifestCountsAreRefusedThroughTheCli) {
 // OUT.partial; a folder that is not an earlier export is never replaced; a second export
 // replaces the first.
 TEST_F(DatasetBuild, ExportIsAllOrNothing) {
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   const fs::path out = temp_dir("export_atomic");
   const std::string cmd = cli + " dataset export " + dir_->string() + " --split train -o " + out.string();
   EXPECT_NE(std::system(("trap '' XFSZ; ulimit -f 1; " + cmd + " > /dev/null 2>&1").c_str()), 0);
@@ -279,7 +280,7 @@ TEST_F(DatasetBuild, ExportIsAllOrNothing) {
 // one-shot build; a failing rebuild leaves the existing OUT as it was; a folder that is
 // not a dataset is never built into.
 TEST_F(DatasetBuild, BuildIsAllOrNothingAndResumable) {
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   const fs::path out = temp_dir("build_atomic");
   const fs::path partial = out.string() + ".partial";
   const std::string cmd = cli + " dataset build " + corpus("gamepack") + " " + corpus("evalpack") + " -o " +
@@ -331,7 +332,7 @@ TEST_F(DatasetBuild, BuildIsAllOrNothingAndResumable) {
 
 // dataset merge into a folder on a full disk leaves neither OUT nor OUT.partial.
 TEST_F(DatasetBuild, MergeIsAllOrNothing) {
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   const fs::path out = temp_dir("merge_atomic");
   const std::string cmd = cli + " dataset merge " + dir_->string() + " -o " + out.string() + " -q";
   EXPECT_EQ(WEXITSTATUS(std::system(("trap '' XFSZ; ulimit -f 2; " + cmd + " > /dev/null 2>&1").c_str())), 1);
@@ -346,7 +347,7 @@ TEST_F(DatasetBuild, MergeIsAllOrNothing) {
 // open by every command (stats and export accepted them); a flipped byte inside a record is
 // caught by its CRC.
 TEST_F(DatasetBuild, CorruptShardHeadersAndTailsAreRefused) {
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   struct Case {
     uint64_t offset;
     std::string bytes, fragment;
@@ -396,7 +397,7 @@ TEST(DatasetRepairBuild, DropNonManifoldKeepsTheFinnedBall) {
 
 TEST(DatasetCli, StatsAndBadInput) {
   fs::path dir = temp_dir("cli");
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   std::string cmd = cli + " dataset build " + corpus("gamepack") + " -o " + dir.string() +
                     " --max-faces 1000 -q > " + (dir.string() + ".out") + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
@@ -419,7 +420,7 @@ TEST(DatasetCli, ExportWritesEachSampleOfASplit) {
   const Dataset d = Dataset::open(dir.string());
   const auto evals = d.split("eval");
   ASSERT_FALSE(evals.empty());
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   std::string cmd = cli + " dataset export " + dir.string() + " -o " + out.string() + " --split eval > " +
                     out.string() + ".out 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(out.string() + ".out");

@@ -18,7 +18,7 @@ const std::string kNut = treemesh::test::shared_dir() + "/meshes/objaverse_nut.o
 }  // namespace
 
 TEST(EvalCli, RealMeshAgainstItselfAndItsDecimation) {
-  std::string cli = TREEMESH_CLI, out;
+  std::string cli = treemesh::test::cli(), out;
   ASSERT_EQ(run(cli + " eval --json --points 20000 " + kNut + " " + kNut, &out), 0) << out;
   auto j = nlohmann::json::parse(out);
   EXPECT_EQ(j["pairs"][0]["chamfer"].get<double>(), 0.0);
@@ -41,7 +41,7 @@ TEST(EvalCli, RealMeshAgainstItselfAndItsDecimation) {
 
 TEST(EvalCli, MissingFileIsOneLineError) {
   std::string out;
-  EXPECT_EQ(run(std::string(TREEMESH_CLI) + " eval /nonexistent/a.obj " + kNut, &out), 1);
+  EXPECT_EQ(run(treemesh::test::cli() + " eval /nonexistent/a.obj " + kNut, &out), 1);
   EXPECT_NE(out.find("treemesh: error: "), std::string::npos) << out;
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
 }
@@ -49,7 +49,7 @@ TEST(EvalCli, MissingFileIsOneLineError) {
 // One pair, one number: the view page's CD legend is `treemesh eval`'s CD for the same pair
 // (the same default sample count, seed and normalization).
 TEST(EvalCli, ViewPageShowsTheNumbersOfEval) {
-  const std::string cli = TREEMESH_CLI, dir = treemesh::test::temp_dir();
+  const std::string cli = treemesh::test::cli(), dir = treemesh::test::temp_dir();
   std::string out;
   ASSERT_EQ(run(cli + " baseline hull " + kNut + " -o " + dir + "/hull.obj --faces 100", &out), 0) << out;
   ASSERT_EQ(run(cli + " eval --json " + dir + "/hull.obj " + kNut, &out), 0) << out;
@@ -64,7 +64,7 @@ TEST(EvalCli, ViewPageShowsTheNumbersOfEval) {
 // view --points reads point clouds with the readers `generate` uses (it went to assimp,
 // unguarded: a PLY header without end_header hung it); a mesh is sampled by area.
 TEST(EvalCli, ViewPointsUsesTheProjectsPointReaders) {
-  const std::string cli = TREEMESH_CLI, dir = treemesh::test::temp_dir();
+  const std::string cli = treemesh::test::cli(), dir = treemesh::test::temp_dir();
   std::string out;
   {
     std::FILE* f = std::fopen((dir + "/cloud.xyz").c_str(), "w");

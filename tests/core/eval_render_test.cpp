@@ -66,7 +66,7 @@ TEST(EvalRender, PngRoundTripsThroughLibpng) {
 // `render --up y` shows a Y-up file upright: the same picture as the mesh turned Z up by hand
 // and rendered as it is, and not the picture of the file taken as Z up.
 TEST(EvalRender, CliUpAxisTurnsYUpMeshesUpright) {
-  const std::string dir = treemesh::test::temp_dir(), cli = TREEMESH_CLI;
+  const std::string dir = treemesh::test::temp_dir(), cli = treemesh::test::cli();
   Mesh m = read_mesh(treemesh::test::fixtures_dir() + "/../../examples/objaverse_nut.obj");
   write_mesh(m, dir + "/y_up.obj");
   turn_z_up(m, UpAxis::Y);

@@ -21,7 +21,7 @@ namespace treemesh {
 namespace {
 
 std::string fixture(const std::string& name) {
-  return std::string(TREEMESH_TEST_DATA) + "/dataset/real/" + name;
+  return treemesh::test::fixtures_dir() + "/dataset/real/" + name;
 }
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

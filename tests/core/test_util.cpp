@@ -16,7 +16,14 @@
 #include <random>
 #include <stdexcept>
 
+#include "treemesh_build_paths.h"
+
 namespace treemesh::test {
+
+std::string shared_dir() { return TREEMESH_SHARED_DIR; }
+std::string fixtures_dir() { return TREEMESH_TEST_DATA; }
+std::string cli() { return TREEMESH_CLI; }
+std::string build_dir() { return TREEMESH_BUILD_DIR; }
 
 int run(const std::string& cmd, std::string* output) {
   std::string full = cmd + " 2>&1";

@@ -12,9 +12,12 @@
 
 namespace treemesh::test {
 
-inline std::string shared_dir() { return TREEMESH_SHARED_DIR; }
-inline std::string fixtures_dir() { return TREEMESH_TEST_DATA; }
-inline std::string cli() { return TREEMESH_CLI; }
+// The paths of this build (test_util.cpp reads them from the generated build_paths.h, so that
+// no other test's compile line names a folder: ccache hits across clones and folders).
+std::string shared_dir();    // ../shared beside the source tree
+std::string fixtures_dir();  // tests/fixtures
+std::string cli();           // the light `treemesh` of this build
+std::string build_dir();     // the CMake build folder
 
 // The three real game meshes of fixtures/dataset/real (PMD, G3D, SPM from Debian packages).
 inline std::vector<std::string> real_game_meshes() {

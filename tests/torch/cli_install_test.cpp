@@ -15,7 +15,7 @@ using namespace treemesh;
 TEST(CliInstall, MovedPrefixGeneratesWithTheInstalledDefaultModel) {
   const std::string dir = test::temp_dir();
   std::string out;
-  ASSERT_EQ(test::run("cmake --install " + std::string(TREEMESH_BUILD_DIR) + " --prefix " + dir + "/first > " + dir +
+  ASSERT_EQ(test::run("cmake --install " + treemesh::test::build_dir() + " --prefix " + dir + "/first > " + dir +
                           "/install.log 2>&1",
                       &out),
             0)

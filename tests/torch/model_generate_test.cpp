@@ -12,6 +12,7 @@
 #include "treemesh/model/gemv.hpp"
 #include "treemesh/model/generate.hpp"
 #include "treemesh/model/sampler.hpp"
+#include "core/test_util.hpp"
 
 namespace treemesh {
 namespace {
@@ -185,7 +186,7 @@ TEST(ModelGenerate, CliSamplingOptionsBindIntoTheParams) {
   const std::string dir = ::testing::TempDir() + "cli_sampling_" + std::to_string(::getpid());
   std::filesystem::create_directories(dir);
   auto generate = [&](const std::string& name, const std::string& extra) {
-    const std::string cmd = std::string(TREEMESH_CLI) + " generate " + TREEMESH_TEST_DATA +
+    const std::string cmd = treemesh::test::cli() + " generate " + treemesh::test::fixtures_dir() +
                             "/../../examples/objaverse_nut.obj -o " + dir + "/" + name +
                             ".obj --model random:tiny:5 --max-steps 90 --seed 3 -q " + extra + " > /dev/null 2>&1";
     return std::system(cmd.c_str());

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "treemesh/model/training_forward.hpp"
+#include "core/test_util.hpp"
 
 namespace treemesh::test {
 
@@ -23,7 +24,7 @@ class FastGemvScope {
   bool previous_;
 };
 
-inline std::string model_fixture(const std::string& name) { return std::string(TREEMESH_TEST_DATA) + "/model/" + name; }
+inline std::string model_fixture(const std::string& name) { return treemesh::test::fixtures_dir() + "/model/" + name; }
 
 inline nlohmann::json read_json(const std::string& path) {
   std::ifstream f(path);

@@ -196,7 +196,7 @@ TEST(ModelWeights, PointEmbedBasisIsExactThroughEveryWriterAndLoader) {
 
 // The bundled model loads with the exact basis.
 TEST(ModelWeights, BundledModelHasTheExactBasis) {
-  const std::string bundled = std::string(TREEMESH_TEST_DATA) + "/../../models/default/model.tmw";
+  const std::string bundled = treemesh::test::fixtures_dir() + "/../../models/default/model.tmw";
   const auto exact = torch::from_blob(point_embed_basis().data(), {3, 24}).clone();
   auto l = load_model(bundled);
   EXPECT_TRUE(torch::equal(l.model->pc_encoder->point_embed->basis, exact));
@@ -208,7 +208,7 @@ TEST(ModelWeights, BundledModelHasTheExactBasis) {
 // __metadata__, so no flags) and the same weights, parameter for parameter, in bf16 as loaded
 // for generation.
 TEST(ModelWeights, BundledSafetensorsIsTheSameModel) {
-  const std::string dir = std::string(TREEMESH_TEST_DATA) + "/../../models/default/";
+  const std::string dir = treemesh::test::fixtures_dir() + "/../../models/default/";
   LoadOptions o;
   o.dtype = torch::kBFloat16;
   auto a = load_model(dir + "model.tmw", o);

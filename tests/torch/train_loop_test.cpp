@@ -150,7 +150,7 @@ TEST(TrainLoop, InitWeightsStartsFromTheFile) {
 TEST(TrainLoop, BucketingAndSplitAttentionKeepTheSteps) {
   TrainConfig c = test::small_train_config();
   c.steps = 2, c.batch = 2, c.accumulate = 2, c.val_every = 2, c.checkpoint_every = 2, c.val_samples = 3;
-  c.bf16 = false;  // fp32: differences are rounding only
+  c.precision = "fp32";  // fp32: differences are rounding only
   c.bucket_steps = 1;  // sorted within each step only: every step keeps its samples
   test::RunData run(c);
   std::vector<TrainResult> r;
@@ -255,7 +255,7 @@ int run_cli(const std::vector<std::string>& args, const std::vector<std::string>
   if (pid == 0) {
     for (auto& e : env) ::putenv(const_cast<char*>(e.c_str()));
     std::vector<char*> argv;
-    std::string cli = TREEMESH_CLI;
+    std::string cli = treemesh::test::cli();
     argv.push_back(cli.data());
     for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
@@ -329,14 +329,14 @@ TEST(TrainLoop, RelativePathsResumeFromAnywhereAndSigtermExits143) {
   }
   write_file_atomic(dir + "/cfg.json", train_config_to_json(c));
   std::string out;
-  ASSERT_EQ(test::run("cd " + dir + " && " + std::string(TREEMESH_CLI) + " train --config cfg.json --files" + files +
+  ASSERT_EQ(test::run("cd " + dir + " && " + treemesh::test::cli() + " train --config cfg.json --files" + files +
                           " --out run -q 2>&1",
                       &out),
             0)
       << out;
   const auto stored = nlohmann::json::parse(read_file(dir + "/run/config.json"));
   for (const auto& f : stored.at("files")) EXPECT_TRUE(fs::path(f.get<std::string>()).is_absolute()) << f;
-  ASSERT_EQ(test::run("cd / && " + std::string(TREEMESH_CLI) + " train --resume --out " + dir + "/run --steps 4 -q 2>&1",
+  ASSERT_EQ(test::run("cd / && " + treemesh::test::cli() + " train --resume --out " + dir + "/run --steps 4 -q 2>&1",
                       &out),
             0)
       << out;
@@ -362,7 +362,7 @@ TEST(TrainLoop, RelativePathsResumeFromAnywhereAndSigtermExits143) {
 // A corrupt record (one flipped byte in a shard) stops `train` with the shard, offset and
 // sample named; it used to be skipped silently (exit 0, another loss).
 TEST(TrainLoop, ACorruptRecordStopsTraining) {
-  const std::string dir = temp_dir("corrupt_record"), cli = TREEMESH_CLI;
+  const std::string dir = temp_dir("corrupt_record"), cli = treemesh::test::cli();
   std::string out;
   ASSERT_EQ(test::run(cli + " dataset build " + test::fixtures_dir() + "/dataset/corpus/gamepack -o " + dir +
                           "/data -q 2>&1",
@@ -396,7 +396,7 @@ TEST(TrainLoop, AFullDiskIsAnErrorAndThePreviousCheckpointResumes) {
   const std::string dir = temp_dir("full_disk");
   fs::create_directories(dir);
   write_file_atomic(dir + "/cfg.json", train_config_to_json(c));
-  const std::string cli = TREEMESH_CLI;
+  const std::string cli = treemesh::test::cli();
   std::string out;
   ASSERT_EQ(test::run(cli + " train --config " + dir + "/cfg.json --out " + dir + "/run -q 2>&1", &out), 0) << out;
   const std::string limited = "trap '' XFSZ; ulimit -f 64; ";

@@ -50,7 +50,7 @@ TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
 
   // Train and export through the CLI, as a user would.
   auto cli = [](const std::string& args) {
-    return std::system((std::string(TREEMESH_CLI) + " " + args + " 2>/dev/null").c_str());
+    return std::system((treemesh::test::cli() + " " + args + " 2>/dev/null").c_str());
   };
   ASSERT_EQ(cli("train --config " + cfg + " --out " + out + " -q"), 0);
   std::vector<double> losses;

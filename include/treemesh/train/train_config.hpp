@@ -33,7 +33,10 @@ struct TrainConfig {
   int64_t warmup = 100;              // linear warm-up steps
   double beta1 = 0.9, beta2 = 0.99, weight_decay = 0.01, eps = 1e-8;
   double clip = 0.5;                 // gradient-norm clip (<= 0: off)
-  bool bf16 = true;                  // bf16 autocast for the forward
+  // The forward's precision: "bf16" autocast, "fp32", or "auto": bf16 on CUDA; on the CPU the
+  // faster of the two, measured at the start of each run (resolve_precision, device.hpp).
+  // Config files from before it: "bf16": true / false.
+  std::string precision = "auto";
   std::string device = "cpu";        // cpu, cuda or cuda:N (with ranks: cuda is cuda:LOCAL_RANK)
   std::string attention = "split";   // "split" (skip the masked block) or "full" (masked square)
   bool bucket = true;                // with batch > 1: micro-batches of similar lengths (below)
