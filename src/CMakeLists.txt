@@ -56,6 +56,32 @@ if(Open3D_FOUND)
   target_link_libraries(treemesh_open3d PUBLIC treemesh_core Open3D::Open3D)
 endif()
 
+# treemesh_kernels: the CPU decode kernels (GEMV, int8 GEMV, attention, softmax), torch-free,
+# one body per ISA picked at run time (kernels/isa.cpp). Only the kernels_<isa>.cpp files get
+# their ISA's flags, so no other code can execute those instructions on a CPU without them.
+set(KERNELS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/kernels)
+set(KERNEL_SOURCES ${KERNELS_DIR}/gemv.cpp ${KERNELS_DIR}/isa.cpp ${KERNELS_DIR}/kernels_scalar.cpp)
+function(treemesh_kernel_file file)
+  list(JOIN ARGN ";" flags)
+  set_source_files_properties(${KERNELS_DIR}/${file} PROPERTIES COMPILE_OPTIONS "${flags}")
+  set(KERNEL_SOURCES ${KERNEL_SOURCES} ${KERNELS_DIR}/${file} PARENT_SCOPE)
+endfunction()
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i.86)$")
+  treemesh_kernel_file(kernels_avx2.cpp -mavx2 -mfma -mf16c)
+  set(avx512 -mavx512f -mavx512bw -mavx512vl -mavx2 -mfma -mf16c)
+  treemesh_kernel_file(kernels_avx512.cpp ${avx512})
+  treemesh_kernel_file(kernels_avx512_bf16.cpp ${avx512} -mavx512bf16)
+  treemesh_kernel_file(kernels_avx512_vnni.cpp ${avx512} -mavx512vnni)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  treemesh_kernel_file(kernels_neon.cpp)
+  treemesh_kernel_file(kernels_neon_dotprod.cpp -march=armv8.2-a+dotprod)
+endif()
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+add_library(treemesh_kernels STATIC ${KERNEL_SOURCES})
+target_include_directories(treemesh_kernels PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+# The splitter's OpenMP region runs in the caller's libgomp (the one LibTorch uses).
+target_link_libraries(treemesh_kernels PUBLIC OpenMP::OpenMP_CXX)
+
 # treemesh_torch: model, checkpoints, generation, training (LibTorch).
 if(TREEMESH_WITH_TORCH)
   # GLOBAL: apps/ and tests/ link treemesh_torch, whose usage names the imported torch targets
@@ -71,12 +97,8 @@ if(TREEMESH_WITH_TORCH)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
       target_precompile_headers(treemesh_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
     endif()
-    # The decode kernels split rows with OpenMP directly (the same libgomp LibTorch uses);
-    # gemv.cpp has no torch headers, so it skips the precompiled header and its flags.
-    find_package(OpenMP REQUIRED COMPONENTS CXX)
-    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/model/gemv.cpp PROPERTIES
-      SKIP_PRECOMPILE_HEADERS ON COMPILE_OPTIONS "${OpenMP_CXX_FLAGS}")
-    target_link_libraries(treemesh_torch PUBLIC OpenMP::OpenMP_CXX)
+    # The decode kernels (treemesh_kernels) split rows with OpenMP directly.
+    target_link_libraries(treemesh_torch PUBLIC treemesh_kernels)
     # NCCL process groups (src/train/distributed_nccl.cpp): asked for with TREEMESH_WITH_NCCL
     # against a CUDA LibTorch built with c10d NCCL; nccl.h comes from NCCL_INCLUDE_DIR or a
     # pip nvidia-nccl package. Without it, multi-GPU runs use Gloo through host copies.
