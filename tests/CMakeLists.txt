@@ -1,6 +1,12 @@
 include(GoogleTest)
 # Core tests: every tests/core/*_test.cpp, one binary, each TEST its own ctest entry.
 file(GLOB CORE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
+# The decode kernels' test is its own small program on treemesh_kernels alone (label core):
+# built without the core library, as scripts/test-arm.sh cross-builds it.
+list(REMOVE_ITEM CORE_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/core/kernels_test.cpp)
+add_executable(treemesh_kernels_tests ${CMAKE_CURRENT_SOURCE_DIR}/core/kernels_test.cpp)
+target_link_libraries(treemesh_kernels_tests PRIVATE treemesh_kernels GTest::gtest_main)
+gtest_discover_tests(treemesh_kernels_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 add_executable(treemesh_core_tests ${CORE_TESTS})
 target_link_libraries(treemesh_core_tests PRIVATE treemesh_core GTest::gtest_main ZLIB::ZLIB)
 if(TARGET treemesh_open3d)  # the Poisson / ball-pivoting baselines' tests

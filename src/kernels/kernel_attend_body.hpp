@@ -149,8 +149,10 @@ void attend_group(const AttendJob& j, int64_t h, int64_t b0) {
   }
   score_range<V, R, NB>(j, K, q, p, 0, P);
 #pragma GCC unroll 16
-  for (int b = 0; b < NB; ++b) {
-    score_range<V, R, 1>(j, K + slot_of(j, b0 + b, P) * W, &q[b], &p[b], P, len[b]);
+  for (int b = 0; b < NB; ++b) {  // the rest of the prefix (P < prefix when a query stops in it), the tail
+    const int64_t mid = min64(len[b], j.prefix);
+    score_range<V, R, 1>(j, K + P * W, &q[b], &p[b], P, mid);
+    score_range<V, R, 1>(j, K + slot_of(j, b0 + b, mid) * W, &q[b], &p[b], mid, len[b]);
     inv[b] = softmax_in_place<V>(p[b], len[b]);
   }
   if constexpr (NV > 0 && NB * NV + NB + 1 <= V::kRegs) {
@@ -162,7 +164,9 @@ void attend_group(const AttendJob& j, int64_t h, int64_t b0) {
     weigh_range<V, R, NV, NB>(Vr, W, p, inv, acc, 0, P);
 #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
-      weigh_range<V, R, NV, 1>(Vr + slot_of(j, b0 + b, P) * W, W, &p[b], &inv[b], &acc[b], P, len[b]);
+      const int64_t mid = min64(len[b], j.prefix);
+      weigh_range<V, R, NV, 1>(Vr + P * W, W, &p[b], &inv[b], &acc[b], P, mid);
+      weigh_range<V, R, NV, 1>(Vr + slot_of(j, b0 + b, mid) * W, W, &p[b], &inv[b], &acc[b], mid, len[b]);
       float* o = j.out + ((b0 + b) * j.heads + h) * W;
 #pragma GCC unroll 16
       for (int c = 0; c < NV; ++c) V::store(o + V::kLanes * c, acc[b][c]);
