@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <optional>
 #include <random>
@@ -55,6 +56,7 @@ class Kernels : public ::testing::TestWithParam<Isa> {
     if (!isa_supported(GetParam()))
       GTEST_SKIP() << "this CPU (best: " << isa_name(cpu_isa()) << ") cannot run " << isa_name(GetParam());
     scope_.emplace(GetParam());
+    std::printf("[ kernels  ] %s\n", gemv_kernel_name());  // which sub-feature bodies ran
   }
   void TearDown() override { scope_.reset(); }
   std::optional<ScopedIsa> scope_;
