@@ -11,7 +11,7 @@
 #include "full_commands.hpp"
 #include "model_cli_util.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/gemv.hpp"
+#include "treemesh/kernels/gemv.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh::cli {
@@ -178,7 +178,7 @@ int run_bench(const BenchArgs& a) {
   out["dtype"] = a.bf16 ? "bf16" : "fp32";
   out["device"] = a.device;
   out["threads"] = at::get_num_threads();
-  out["gemv"] = fast_gemv_enabled() ? "treemesh-avx512" : "torch";
+  out["gemv"] = fast_gemv_enabled() ? gemv_kernel_name() : "torch";
   out["prefix"] = P;
   out["parameters"] = parameter_count(cfg);
   out["step_weight_bytes"] = weight_bytes;
@@ -280,7 +280,7 @@ int run_bench(const BenchArgs& a) {
     std::printf("%s\n", out.dump(2).c_str());
   } else {
     std::printf("bench decode: %s %s on %s, %d threads, %s GEMV\n", a.preset.c_str(), a.bf16 ? "bf16" : "fp32",
-                a.device.c_str(), at::get_num_threads(), fast_gemv_enabled() ? "treemesh AVX-512" : "torch");
+                a.device.c_str(), at::get_num_threads(), fast_gemv_enabled() ? gemv_kernel_name() : "torch");
     std::printf("prefix %lld: point encoder %.2f s + prefill %.2f s (%.0f GFLOP at %.0f GFLOP/s) = %.2f s", (long long)P,
                 encoder_s, prefill_s, out["prefill_gflop"].get<double>(), out["prefill_gflops_achieved"].get<double>(),
                 encoder_s + prefill_s);

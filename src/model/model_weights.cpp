@@ -10,7 +10,6 @@
 #include "treemesh/ckpt/weights_file.hpp"
 #include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/weights_source.hpp"
-#include "treemesh/model/gemv.hpp"
 #include "treemesh/version.hpp"
 
 namespace treemesh {
@@ -62,11 +61,10 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
   out.model->to_dtype(opt.dtype);
   std::map<std::string, torch::Tensor> dst;
   for (auto& [k, t] : model_state(*out.model)) dst[k] = t;
-  // int8 weights decode with the int8 kernel as stored when the model runs in bf16 on a CPU
-  // that has it; otherwise (fp32, another device) the model holds their dequantized values.
+  // int8 weights decode with the int8 kernel as stored when the model runs in bf16 on the CPU
+  // (every ISA has the kernel); otherwise (fp32, another device) the model holds their dequantized values.
   const bool int8_decode = src.has_int8_weights() && opt.dtype == torch::kBFloat16 &&
-                           opt.device == torch::Device(torch::kCPU) && gemv_available_bf16() &&
-                           gemv_available_int8();
+                           opt.device == torch::Device(torch::kCPU);
   for (auto& rec : src.tensors()) {
     if (rec.name == kPointEmbedBasisKey) continue;  // the model already holds the exact values
     torch::Tensor& p = dst.at(rec.name);

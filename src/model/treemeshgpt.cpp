@@ -13,7 +13,7 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/ckpt/int8_weights.hpp"
-#include "treemesh/model/gemv.hpp"
+#include "treemesh/kernels/gemv.hpp"
 
 namespace treemesh {
 
@@ -165,7 +165,7 @@ void split_heads_evenly(int64_t rows, void* ctx, void (*body)(void*, int64_t, in
   split_rows_parallel(rows, at::get_num_threads(), 1, ctx, body);
 }
 
-// The fast path applies: CPU, AVX-512 for the dtype, contiguous, no autograd, at most
+// The fast path applies: CPU, a vector kernel for the dtype on the active ISA, contiguous, no autograd, at most
 // kDecodeBatchRows rows (more go to LibTorch's GEMM).
 bool fast_gemv_applies(const torch::nn::Linear& lin, const torch::Tensor& x) {
   const auto& W = lin->weight;
@@ -586,8 +586,6 @@ namespace {
 void require_int8_decoding(const torch::Tensor& W) {
   if (W.scalar_type() != torch::kBFloat16 || !W.device().is_cpu())
     fail("int8 decoding: the model must be bf16 on the CPU");
-  if (!gemv_available_bf16() || !gemv_available_int8())
-    fail("int8 decoding: this CPU lacks AVX512-BF16 or AVX-512 VNNI (the decode kernels need both)");
 }
 
 // Registers Wq / scale for W; the caller holds g_int8_mutex. [O(1)]

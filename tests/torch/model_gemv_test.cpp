@@ -1,7 +1,9 @@
-// The decode kernels of gemv.hpp: the AVX-512 GEMVs against the scalar reference over a sweep
-// of shapes, the single-query attention against LibTorch's softmax attention, and
-// decode_linear on the kernels. Each test skips, saying so, on a CPU without the kernels'
-// instructions: there would be nothing but the fallback to compare.
+// The decode kernels of kernels/gemv.hpp on the active ISA (AVX-512, AVX2 or NEON): the GEMVs
+// against the scalar reference over a sweep of shapes, the single-query attention against
+// LibTorch's softmax attention, and decode_linear on the kernels. Every kernel runs on every
+// ISA (the scalar one too); only the decode_linear test skips, saying so, where the active ISA
+// has no vector kernel (TREEMESH_ISA=scalar or an old CPU): there decode_linear is LibTorch's.
+// tests/core/kernels_test.cpp runs every ISA in one process.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,7 +13,7 @@
 
 #include "model_test_util.hpp"
 #include "treemesh/ckpt/int8_weights.hpp"
-#include "treemesh/model/gemv.hpp"
+#include "treemesh/kernels/gemv.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh {
@@ -128,12 +130,10 @@ void sweep(bool bf16) {
 }
 
 TEST(ModelGemv, Fp32KernelMatchesTheScalarReference) {
-  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512F on this CPU: the fp32 kernel cannot run";
   sweep(false);
 }
 
 TEST(ModelGemv, Bf16KernelMatchesTheScalarReference) {
-  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX512-BF16 on this CPU: the bf16 kernel cannot run";
   sweep(true);
 }
 
@@ -157,7 +157,7 @@ TEST(ModelGemv, ScalarReferenceIsTheMatrixVectorProduct) {
 // decode_linear on the kernels: bf16 out for bf16 in, the reference's numbers; with the
 // kernels switched off it is exactly Linear::forward.
 TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
-  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX-512 BF16 on this CPU: decode_linear is Linear::forward there";
+  if (!gemv_available_bf16()) GTEST_SKIP() << "no vector kernel on the active ISA (" << gemv_kernel_name() << ")";
   torch::NoGradGuard ng;
   torch::manual_seed(4);
   for (auto [in, out] : {std::pair<int64_t, int64_t>{1024, 130}, {51, 7}, {96, 33}}) {
@@ -186,7 +186,6 @@ TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
 // widths with and without vector tails, row counts around the row blocks, both dtypes, and
 // the two-thread split.
 TEST(ModelGemv, BatchedRowsEqualEachInputAloneBitForBit) {
-  if (!gemv_available_bf16()) GTEST_SKIP() << "no AVX512-BF16 on this CPU: the kernels cannot run";
   std::mt19937 gen(21);
   std::normal_distribution<float> normal(0.f, 1.f);
   for (bool bf16 : {false, true})
@@ -222,7 +221,6 @@ TEST(ModelGemv, BatchedRowsEqualEachInputAloneBitForBit) {
 // integer sums), a batch each input alone, and the result stays within the two roundings
 // (weights and inputs, half a step each) of the bf16 product.
 TEST(ModelGemv, Int8KernelMatchesItsDefinitionAndBatches) {
-  if (!gemv_available_int8()) GTEST_SKIP() << "no AVX-512 VNNI on this CPU: the int8 kernel cannot run";
   std::mt19937 gen(33);
   std::normal_distribution<float> normal(0.f, 1.f);
   for (int64_t in : {31, 64, 1000})
@@ -273,7 +271,6 @@ TEST(ModelGemv, Int8KernelMatchesItsDefinitionAndBatches) {
 // different lengths, 1 to 6 queries, a head width with a register path (64) and one without
 // (48), fp32 and bf16 caches.
 TEST(ModelGemv, AttendCachedBatchEqualsEachQueryAloneBitForBit) {
-  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512 on this CPU";
   torch::manual_seed(8);
   for (int64_t width : {48, 64})
     for (bool bf16 : {false, true})
@@ -313,7 +310,6 @@ TEST(ModelGemv, AttendCachedBatchEqualsEachQueryAloneBitForBit) {
 // widths with a register path (32, 64, 96, 128), one without (48), lengths that are not a
 // multiple of the 16-lane exp, and scores large enough to need the max shift.
 TEST(ModelGemv, AttendOneMatchesSoftmaxAttention) {
-  if (!gemv_available_fp32()) GTEST_SKIP() << "no AVX-512 on this CPU";
   torch::manual_seed(6);
   auto split = [](int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
     split_rows_parallel(rows, 2, 1, ctx, body);

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/gemv.hpp"
+#include "treemesh/kernels/gemv.hpp"
 #include "treemesh/model/generate.hpp"
 #include "treemesh/model/sampler.hpp"
 
@@ -113,7 +113,6 @@ TEST(ModelGenerate, BatchedSamplesAreBitIdenticalToEachSeedAlone) {
     }
     m->to_dtype(dtype);
     if (std::string(mode) == "int8") {
-      if (!gemv_available_bf16()) continue;  // int8 decoding needs the bf16 kernel's instructions
       ASSERT_GT(quantize_for_decoding(*m), 0);
     }
     torch::manual_seed(3);
