@@ -1,4 +1,8 @@
 file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+# The decode kernels' bandwidth per ISA: a plain program on treemesh_kernels alone.
+list(REMOVE_ITEM BENCH_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/kernels_bench.cpp)
+add_executable(kernels_bench ${CMAKE_CURRENT_SOURCE_DIR}/kernels_bench.cpp)
+target_link_libraries(kernels_bench PRIVATE treemesh_kernels)
 foreach(src ${BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
