@@ -1,5 +1,5 @@
 // Decode GEMV bandwidth per ISA against the machine's plain memory read, torch-free:
-//   kernels_bench [threads=2] [footprint MiB=512] [inputs=1]
+//   kernels_bench [threads=2] [footprint MiB=512] [inputs=1] [isa: only this one]
 // Each matrix shape is stored in enough copies to fill the footprint (beyond the caches, as
 // decoding a whole model streams its weights from memory), and each timed pass runs the
 // GEMV once per copy. GB/s counts the weight bytes; rows/s the output rows per second.
@@ -37,13 +37,25 @@ double best_seconds(int reps, Fn fn) {
   return best;
 }
 
-// The plain read: every 8-byte word of buf summed by g_threads threads. [O(bytes)]
+// The plain read: every 8-byte word of buf summed by g_threads threads, each reading its
+// share as 8 interleaved streams (as the GEMVs read 8 rows at a time; one stream is
+// latency-bound here and reads slower than the GEMVs). [O(bytes)]
 double plain_read_gbps(const std::vector<uint64_t>& buf) {
   volatile uint64_t sink = 0;
   const double s = best_seconds(5, [&] {
     uint64_t total = 0;
-#pragma omp parallel for num_threads(g_threads) reduction(+ : total) schedule(static)
-    for (int64_t i = 0; i < int64_t(buf.size()); i += 4) total += buf[i] + buf[i + 1] + buf[i + 2] + buf[i + 3];
+    const uint64_t* p = buf.data();
+    const int64_t words = int64_t(buf.size());
+#pragma omp parallel num_threads(g_threads) reduction(+ : total)
+    {
+      const int t = omp_get_thread_num(), m = omp_get_num_threads();
+      const int64_t b = words * t / m / 64 * 64, e = words * (t + 1) / m / 64 * 64, part = (e - b) / 8;
+      for (int64_t i = 0; i < part; i += 8)
+        for (int k = 0; k < 8; ++k) {
+          const uint64_t* q = p + b + k * part + i;
+          total += (q[0] ^ q[1]) + (q[2] ^ q[3]) + (q[4] ^ q[5]) + (q[6] ^ q[7]);
+        }
+    }
     sink = total;
   });
   (void)sink;
@@ -60,9 +72,10 @@ void bench_gemv(const char* dtype, Shape sh, int64_t footprint, int64_t n, doubl
   const int64_t es = int8 ? 1 : bf16 ? 2 : 4, bytes = sh.out * sh.in * es;
   const int64_t copies = std::max<int64_t>(1, footprint / bytes);
   std::vector<uint8_t> W(size_t(copies * bytes));
-  for (size_t i = 0; i < W.size(); ++i) W[i] = uint8_t((i * 2654435761u) >> 13);  // finite bf16/fp32 mostly
+  // weights in +-[0.5, 1): normal numbers (denormal operands would time the FPU's slow path)
+  for (size_t i = 0; i < W.size(); ++i) W[i] = uint8_t((i * 2654435761u) >> 13);
   if (!int8)
-    for (size_t i = 0; i < W.size(); i += es) W[i + es - 1] &= 0x3f;  // clear the high exponent bits: no NaN/Inf
+    for (size_t i = 0; i < W.size(); i += size_t(es)) W[i + size_t(es) - 1] = (W[i + size_t(es) - 1] & 0x80) | 0x3f;
   std::vector<uint16_t> x16(size_t(n * sh.in), 0x3f80);  // 1.0 in bf16
   std::vector<float> x32(size_t(n * sh.in), 1.f), scale(size_t(sh.out), 0.01f);
   std::vector<int32_t> row_sum(size_t(sh.out), 0);
@@ -103,7 +116,7 @@ int main(int argc, char** argv) {
               treemesh::isa_name(treemesh::cpu_isa()), g_threads, (long long)(footprint >> 20), read);
   const Shape shapes[] = {{3072, 1024}, {4096, 1024}, {1024, 4096}};
   for (treemesh::Isa isa : {treemesh::Isa::scalar, treemesh::Isa::avx2, treemesh::Isa::avx512, treemesh::Isa::neon}) {
-    if (!treemesh::isa_supported(isa)) continue;
+    if (!treemesh::isa_supported(isa) || (argc > 4 && std::strcmp(argv[4], treemesh::isa_name(isa)))) continue;
     treemesh::ScopedIsa scope(isa);
     for (const char* dtype : {"bf16", "int8", "fp32"})
       for (Shape sh : shapes) bench_gemv(dtype, sh, footprint, n, read);
