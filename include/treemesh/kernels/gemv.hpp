@@ -1,18 +1,21 @@
 #pragma once
 // Matrix-vector products for decoding on the CPU (one sequence, or a few decoded together):
 // y = W x + b with W [out, in] row-major (bf16, fp32, or int8 with per-row scales), streamed
-// once with AVX-512 (bf16 pairs via vdpbf16ps, fp32 FMA, or int8 via VNNI vpdpbusd), rows split over the intra-op
-// threads; the decode attention and the prefill's softmax. LibTorch's bf16/fp32 GEMV reaches a fraction of the memory
-// bandwidth on small core counts; decoding is one read of all weights per token, so this is
-// the whole decode cost. Torch-free; callers fall back to torch::linear when
-// gemv_available() is false.
+// once, rows split over the caller's threads; the decode attention and the prefill's
+// softmax. Decoding is one read of all weights per token, so this is the whole decode cost.
+// Each entry point runs the kernel body of the active ISA (kernels/isa.hpp), picked at run
+// time: AVX-512 (vdpbf16ps / VNNI vpdpbusd where present), AVX2+FMA+F16C, NEON, or portable
+// scalar code. Torch-free; callers use torch::linear where gemv_available_*() is false.
 #include <cstdint>
 
 namespace treemesh {
 
-// True when the CPU has AVX-512F (fp32 kernel) and AVX512-BF16 (bf16 kernel). [O(1)]
+// True when a vector kernel for the dtype exists on the active ISA (AVX2, AVX-512, NEON);
+// false on scalar, where the kernels still run (portable code) but LibTorch is faster. [O(1)]
 bool gemv_available_fp32();
 bool gemv_available_bf16();
+// The kernel set in use, e.g. "treemesh-avx2", "treemesh-avx512-bf16-vnni", "treemesh-scalar". [O(1)]
+const char* gemv_kernel_name();
 
 // The caller's splitter: runs body(ctx, begin, end) over ranges covering [0, rows).
 using RowSplitter = void (*)(int64_t rows, void* ctx, void (*body)(void* ctx, int64_t begin, int64_t end));
@@ -31,7 +34,6 @@ struct GemvPart {
   void* y;
   int64_t out;
 };
-// On a CPU without the kernel's instructions this runs gemv_parts_reference (serially).
 void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, RowSplitter split,
                 int64_t n = 1);
 // The definition the kernels are tested against, one scalar row at a time: y[r] = sum over i
@@ -40,14 +42,15 @@ void gemv_parts(const GemvPart* parts, int count, const void* x, int64_t in, boo
 void gemv_parts_reference(const GemvPart* parts, int count, const void* x, int64_t in, bool bf16, int64_t n = 1);
 
 // Int8 weights for CPU decoding of a bf16 model (ckpt/int8_weights.hpp: W[r][i] ~ scale[r] *
-// Wq[r][i], Wq in -127..127) times int8 inputs, with AVX-512 VNNI (vpdpbusd: 64 byte products
-// per instruction, no widening): each input row b is quantized once per call, as llama.cpp's
-// Q8 activations are, with its own scale sx[b] = max |x_b| / 127 and xq = round(x_b / sx[b])
-// (nearest even). The integer sum over i of Wq[r][i] xq[i] is exact (the kernel feeds xq + 128
-// to the unsigned side and takes 128 * row_sum[r] off), then y = bf16(float(sum) * scale[r] *
-// sx[b] + b[r]). Half the bytes of bf16 weights and a fraction of the instructions; the
-// inputs' rounding is the quality cost (measured by `score`, docs/model.md). x, b, y: bf16
-// bit patterns; n inputs as gemv_parts (bit for bit the same as alone).
+// Wq[r][i], Wq in -127..127) times int8 inputs: each input row b is quantized once per call,
+// as llama.cpp's Q8 activations are, with its own scale sx[b] = max |x_b| / 127 and xq =
+// round(x_b / sx[b]) (nearest even). The integer sum over i of Wq[r][i] xq[i] is exact on
+// every ISA (AVX-512 VNNI vpdpbusd feeds xq + 128 to the unsigned side and takes 128 *
+// row_sum[r] off; AVX2 / AVX-512BW vpmaddubsw multiply |Wq| by xq carrying Wq's sign, pair
+// sums below 2^15; NEON sdot or vmull + vpadal), then y = bf16(float(sum) * scale[r] * sx[b]
+// + b[r]). Half the bytes of bf16 weights; the inputs' rounding is the quality cost (measured
+// by `score`, docs/model.md). x, b, y: bf16 bit patterns; n inputs as gemv_parts (bit for bit
+// the same as alone).
 struct GemvInt8Part {
   const int8_t* W;         // [out, in]
   const float* scale;      // [out]
@@ -56,7 +59,7 @@ struct GemvInt8Part {
   void* y;                 // bf16 [n, out]
   int64_t out;
 };
-// True when the CPU has AVX-512 VNNI (and BW); without it gemv_int8_parts runs the reference.
+// True when the active ISA has a vector int8 kernel; every ISA runs gemv_int8_parts.
 bool gemv_available_int8();
 void gemv_int8_parts(const GemvInt8Part* parts, int count, const uint16_t* x, int64_t in, RowSplitter split,
                      int64_t n = 1);
@@ -87,13 +90,13 @@ struct AttendCache {
 // over its slots [0, lens[b]): per head hh, scores = K_hh q_hh * scale, softmax, out_hh =
 // sum_j p_j V_hh[j]. q, out: [n, heads * width]; rows: [n] the queries' sequences; scratch:
 // [n * heads * len_stride], len_stride >= every lens[b]. Heads split over the threads; a
-// head's shared prefix rows are read once for up to 4 queries. Each query's result is bit for
+// head's shared prefix rows are read once for a group of queries. Each query's result is bit for
 // bit the same as alone (same instructions, same order). [O(heads * sum(lens) * width)]
 void attend_cached(const AttendCache& cache, const int64_t* rows, const int64_t* lens, int64_t n, const float* q,
                    float* out, float* scratch, int64_t heads, int64_t len_stride, int64_t width, float scale,
                    RowSplitter split);
 // Softmax of each row of a bf16 matrix (uint16 bit patterns) [rows, len] in fp32 (max, the
-// 16-lane exp, sum), written back rounded to bf16: the prefill's attention weights in one pass
+// vector exp, sum), written back rounded to bf16: the prefill's attention weights in one pass
 // instead of LibTorch's widen / softmax / narrow. -inf entries get 0; a row of -inf gets zeros.
 // in and out may be the same. Rows split over the threads. [O(rows * len)]
 void softmax_rows_bf16(const uint16_t* in, uint16_t* out, int64_t rows, int64_t len, RowSplitter split);
