@@ -33,7 +33,7 @@ std::vector<Entry>& registry() {
   return r;
 }
 
-bool registered(const std::string& name) {
+[[maybe_unused]] bool registered(const std::string& name) {  // the light binary's hand-over only
   return std::any_of(registry().begin(), registry().end(), [&](const Entry& e) { return e.name == name; });
 }
 

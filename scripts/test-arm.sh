@@ -8,6 +8,7 @@
 # Usage: scripts/test-arm.sh [gtest args, e.g. --gtest_filter='*Int8*']
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/ccache-env.sh
 PKGS=(g++-aarch64-linux-gnu qemu-user libgtest-dev)
 missing=()
 for p in "${PKGS[@]}"; do
@@ -20,6 +21,8 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 CXX=aarch64-linux-gnu-g++
+launch=()  # ccache where present: CI's fresh clone reuses the objects of an earlier run
+command -v ccache >/dev/null && launch=(ccache)
 OUT=build-arm
 GTEST=/usr/src/googletest/googletest
 FLAGS=(-std=gnu++20 -O2 -g1 -Wall -Wextra -Wno-unused-parameter -Werror -fopenmp -Iinclude)
@@ -41,12 +44,12 @@ compile() {  # name:source:flags -> $OUT/name.o, rebuilt when the source or a he
     return 0
   fi
   # shellcheck disable=SC2086
-  "$CXX" "${FLAGS[@]}" $extra -c "$src" -o "$obj"
+  "${launch[@]}" "$CXX" "${FLAGS[@]}" $extra -c "$src" -o "$obj"
 }
 if [ ! -f "$OUT/libgtest_arm.a" ]; then
   echo "test-arm: building GoogleTest for aarch64"
-  "$CXX" -std=gnu++20 -O2 -I"$GTEST/include" -I"$GTEST" -c "$GTEST/src/gtest-all.cc" -o "$OUT/gtest-all.o"
-  "$CXX" -std=gnu++20 -O2 -I"$GTEST/include" -c "$GTEST/src/gtest_main.cc" -o "$OUT/gtest_main.o"
+  "${launch[@]}" "$CXX" -std=gnu++20 -O2 -I"$GTEST/include" -I"$GTEST" -c "$GTEST/src/gtest-all.cc" -o "$OUT/gtest-all.o"
+  "${launch[@]}" "$CXX" -std=gnu++20 -O2 -I"$GTEST/include" -c "$GTEST/src/gtest_main.cc" -o "$OUT/gtest_main.o"
   aarch64-linux-gnu-ar rcs "$OUT/libgtest_arm.a" "$OUT/gtest-all.o" "$OUT/gtest_main.o"
 fi
 echo "test-arm: compiling the kernels and their test for aarch64"

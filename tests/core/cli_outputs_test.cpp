@@ -21,7 +21,7 @@ TEST(CliOutputs, TheInputIsNeverOverwrittenAndExtensionsMatch) {
   fs::create_symlink(nut, dir + "/alias.obj");
   std::string out;
   ASSERT_EQ(test::run(test::cli() + " tokenize " + nut + " -o " + dir + "/nut.json", &out), 0) << out;
-  for (const std::string cmd : {"render " + nut + " -o " + nut, "render " + nut + " -o " + dir + "/alias.obj",
+  for (const std::string& cmd : {"render " + nut + " -o " + nut, "render " + nut + " -o " + dir + "/alias.obj",
                                 "view " + nut + " -o " + nut, "tokenize " + nut + " -o " + nut,
                                 "detokenize " + dir + "/nut.json -o " + dir + "/nut.json",
                                 "convert-weights " + nut + " -o " + nut}) {

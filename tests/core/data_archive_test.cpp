@@ -41,14 +41,14 @@ void write_bytes(const std::string& path, const std::string& bytes) {
 struct Member {
   std::string name, content;
   enum Kind { File, Symlink, Hardlink } kind = File;
-  std::string target;  // for links
+  std::string target = {};  // for links
 };
 
 // An archive of `members` in libarchive's `format` ("ustar", "zip", "ar"), filter "xz" or "".
 std::string make_archive(const std::vector<Member>& members, const std::string& format, const std::string& filter) {
   std::unique_ptr<archive, int (*)(archive*)> a(archive_write_new(), archive_write_free);
   EXPECT_EQ(archive_write_set_format_by_name(a.get(), format.c_str()), ARCHIVE_OK) << format;
-  if (!filter.empty()) EXPECT_EQ(archive_write_add_filter_by_name(a.get(), filter.c_str()), ARCHIVE_OK);
+  if (!filter.empty()) { EXPECT_EQ(archive_write_add_filter_by_name(a.get(), filter.c_str()), ARCHIVE_OK); }
   std::string out;
   out.resize(1 << 22);
   size_t used = 0;

@@ -140,7 +140,7 @@ TEST_F(DatasetBuild, RebuildIsIdentical) {
   build_dataset(o);
   EXPECT_EQ(slurp(again / "manifest.json"), slurp(*dir_ / "manifest.json"));
   for (auto& e : fs::directory_iterator(*dir_))
-    if (e.path().extension() == ".tmds") EXPECT_EQ(slurp(e.path()), slurp(again / e.path().filename()));
+    if (e.path().extension() == ".tmds") { EXPECT_EQ(slurp(e.path()), slurp(again / e.path().filename())); }
   fs::remove_all(again);
 }
 
@@ -163,7 +163,7 @@ TEST_F(DatasetBuild, ShardsMergedEqualOneShot) {
   EXPECT_EQ(a.at("rejected"), b.at("rejected"));
   EXPECT_EQ(a.at("split_counts"), b.at("split_counts"));
   for (auto& e : fs::directory_iterator(*dir_))
-    if (e.path().extension() == ".tmds") EXPECT_EQ(slurp(e.path()), slurp(merged / e.path().filename()));
+    if (e.path().extension() == ".tmds") { EXPECT_EQ(slurp(e.path()), slurp(merged / e.path().filename())); }
   EXPECT_EQ(slurp(merged / "ATTRIBUTION"), slurp(*dir_ / "ATTRIBUTION"));
   for (auto& p : {s0, s1, merged}) fs::remove_all(p);
 }

@@ -17,7 +17,7 @@ TEST(FormatTable, OneLowerCaseRowPerExtension) {
     EXPECT_TRUE(seen.insert(f.extension).second) << f.extension;
     for (char c : f.extension) EXPECT_FALSE(c >= 'A' && c <= 'Z') << f.extension;
     EXPECT_TRUE(f.surfaces || f.read_points) << f.extension << " reads nothing";
-    if (f.read_mesh) EXPECT_EQ(f.up, UpAxis::Z) << f.extension << ": our readers return Z up";
+    if (f.read_mesh) { EXPECT_EQ(f.up, UpAxis::Z) << f.extension << ": our readers return Z up"; }
   }
   EXPECT_GE(seen.size(), 15u);
 }

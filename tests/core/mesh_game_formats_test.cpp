@@ -106,7 +106,7 @@ TEST(GameFormats, EveryTruncatedCopyIsAnError) {
     ASSERT_GT(bytes.size(), 1000u);
     const bool pmd = f.parse == Parser(parse_pmd);
     const size_t face_end = pmd ? pmd_face_block_end(bytes) : 0;
-    if (pmd) ASSERT_LE(face_end, bytes.size());
+    if (pmd) { ASSERT_LE(face_end, bytes.size()); }
     int truncated = 0, cuts = 0;
     std::set<std::string> blocks;
     for (size_t n = 0; n < bytes.size(); ++n) {

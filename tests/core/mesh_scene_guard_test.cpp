@@ -137,7 +137,7 @@ TEST(SceneGuard, ColladaNestingAndOffCounts) {
   expect_refused(dir + "/big.off", "declares 100000000 vertices");
   // A real Collada file of assimp's test models still reads.
   const std::string duck = "/usr/share/assimp/models/Collada/duck.dae";
-  if (std::ifstream(duck).good()) EXPECT_GT(read_mesh(duck).F.size(), 1000u);
+  if (std::ifstream(duck).good()) { EXPECT_GT(read_mesh(duck).F.size(), 1000u); }
 }
 
 }  // namespace

@@ -54,8 +54,9 @@ bool check_round_trip(const Mesh& mesh, int bits, const std::string& what) {
 TEST(RoundTrip, SharedObjaverseMeshes) {
   for (const char* name : {"objaverse_nut.obj", "objaverse_pig.obj"})
     for (int bits : {7, 9})
-      if (!check_round_trip(read_mesh(test::shared_dir() + "/meshes/" + name), bits, name))
+      if (!check_round_trip(read_mesh(test::shared_dir() + "/meshes/" + name), bits, name)) {
         EXPECT_EQ(bits, 7) << name << " must be tokenizable at 9 bits";
+      }
 }
 
 TEST(RoundTrip, SharedDenseTextTo3DMeshesAt10Bits) {

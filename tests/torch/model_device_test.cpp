@@ -61,6 +61,30 @@ TEST(ModelDevice, TrainConfigKeepsTheDevice) {
   EXPECT_THROW(train_config_from_json(R"({"device": 3})", "test"), Error);
 }
 
+// precision: auto by default, kept by the config file, older files' "bf16" read; auto on the
+// CPU is whichever GEMM measured faster here (either answer is right, but it names the rates),
+// and a fixed precision stays as asked.
+TEST(ModelDevice, PrecisionAutoIsMeasuredAndOldConfigsRead) {
+  TrainConfig c;
+  EXPECT_EQ(c.precision, "auto");
+  c.precision = "fp32";
+  EXPECT_EQ(train_config_from_json(train_config_to_json(c), "test").precision, "fp32");
+  EXPECT_EQ(train_config_from_json(R"({"bf16": false})", "test").precision, "fp32");
+  EXPECT_EQ(train_config_from_json(R"({"bf16": true})", "test").precision, "bf16");
+  EXPECT_THROW(validate(train_config_from_json(R"({"precision": "fp8"})", "test")), Error);
+  EXPECT_THROW(train_config_from_json(R"({"bf16": "yes"})", "test"), Error);
+  const torch::Device cpu(torch::kCPU);
+  std::string why;
+  const std::string pick = resolve_precision("auto", cpu, &why);
+  EXPECT_TRUE(pick == "bf16" || pick == "fp32") << pick;
+  EXPECT_NE(why.find("GFLOP/s"), std::string::npos) << why;
+  EXPECT_EQ(resolve_precision("auto", cpu), pick);  // measured once per process
+  EXPECT_EQ(resolve_precision("bf16", cpu), "bf16");
+  EXPECT_EQ(resolve_precision("fp32", cpu), "fp32");
+  EXPECT_THROW(resolve_precision("half", cpu), Error);
+  EXPECT_GT(measure_gemm_rate(64, 64, 64, torch::kFloat, cpu, 0.01), 0.0);
+}
+
 // Sets environment variables for a scope and restores what was there.
 class EnvScope {
  public:

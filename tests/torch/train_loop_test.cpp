@@ -444,7 +444,7 @@ TEST(TrainLoop, TwoProcessesMatchOneProcessWithTheCombinedBatch) {
   ASSERT_EQ(a.size(), 6u);  // 4 train + 2 val lines
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i]["type"], b[i]["type"]);
-    if (a[i]["type"] == "train") EXPECT_EQ(a[i]["tokens"], b[i]["tokens"]);
+    if (a[i]["type"] == "train") { EXPECT_EQ(a[i]["tokens"], b[i]["tokens"]); }
     // float sums in another order: equal to rounding, not bitwise
     EXPECT_NEAR(a[i]["loss"].get<double>(), b[i]["loss"].get<double>(), 2e-3) << "line " << i;
   }

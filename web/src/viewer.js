@@ -114,7 +114,9 @@ function main() {
     const scene = new THREE.Scene();
     scene.background = new THREE.Color(BACKGROUND);
     scene.add(new THREE.AmbientLight(0xffffff, 0.9));
-    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+    // r111's Lambert material multiplies direct light by pi (r155+ does not): 1.6 / pi here
+    // is r155+'s 1.6
+    const sun = new THREE.DirectionalLight(0xffffff, 1.6 / Math.PI);
     sun.position.set(0.6, -1.0, 1.4);
     scene.add(sun);
     const { group, wire } = buildObject(panel);

@@ -13,7 +13,7 @@ namespace treemesh::eval {
 struct NamedMesh {
   std::string name;
   Mesh mesh;
-  std::string path;  // the file it came from, if any (reports record it)
+  std::string path = {};  // the file it came from, if any (reports record it)
 };
 
 // points: optional input cloud shown first; ref: optional reference shown next (without it

@@ -15,7 +15,7 @@ struct EvalRow {
   std::string pred_path, ref_path;
   PairMetrics metrics;
   // The same pair measured under other normalizations (report.json lists their CD and NC).
-  std::vector<PairMetrics> other_frames;
+  std::vector<PairMetrics> other_frames = {};
 };
 
 nlohmann::json to_json(const MeshStats& s);

@@ -14,9 +14,9 @@ namespace treemesh::eval {
 struct ViewPanel {
   std::string name;
   bool is_points = false;
-  Mesh mesh;                      // when !is_points
-  std::vector<Vec3> points;       // when is_points, #N by 3
-  std::vector<int32_t> flipped;   // faces drawn red (normal opposite the reference's)
+  Mesh mesh = {};                      // when !is_points
+  std::vector<Vec3> points = {};       // when is_points, #N by 3
+  std::vector<int32_t> flipped = {};   // faces drawn red (normal opposite the reference's)
   nlohmann::json legend = nlohmann::json::object();  // label -> number or text
 };
 
@@ -31,7 +31,7 @@ std::string make_view_page(const std::string& title, const std::vector<ViewPanel
 struct GalleryEntry {
   std::string name;
   std::string png;    // PNG bytes of the thumbnail
-  std::string link;   // relative link (e.g. a view page), may be empty
+  std::string link = {};  // relative link (e.g. a view page), may be empty
   nlohmann::json legend = nlohmann::json::object();
 };
 // Thumbnails inlined as data: URLs, captions from the legends. [O(total PNG bytes)]
