@@ -20,8 +20,9 @@ command -v nvcc >/dev/null || { echo "build-torch2: nvcc not found (the CUDA too
 cmake -S . -B "$build" -G Ninja "${TORCH2_ARGS[@]}" \
   -DTREEMESH_BUILD_PYTHON=OFF -DTREEMESH_BUILD_BENCH=OFF -DTREEMESH_BUILD_TESTS=ON "$@" \
   > "$build-configure.log" 2>&1 || { cat "$build-configure.log"; exit 1; }
-grep -q "Found Torch: $torch_root/lib" "$build-configure.log" ||
-  { grep "Found Torch" "$build-configure.log"; echo "build-torch2: CMake did not pick the pip LibTorch in $torch_root" >&2; exit 1; }
-grep -q "NVCC flags for" "$build-configure.log" ||
+cache=$build/CMakeCache.txt  # (CMake prints "Found Torch" on the first configure only)
+grep -q "^TORCH_LIBRARY:.*=$torch_root/lib/libtorch.so" "$cache" ||
+  { grep "^TORCH_LIBRARY:" "$cache"; echo "build-torch2: CMake did not pick the pip LibTorch in $torch_root" >&2; exit 1; }
+grep -q "^CMAKE_CUDA_COMPILER:.*nvcc" "$cache" ||
   { echo "build-torch2: the pip LibTorch configured without CUDA (see $build-configure.log)" >&2; exit 1; }
 cmake --build "$build" -j "$(nproc)"

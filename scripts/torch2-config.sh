@@ -10,7 +10,10 @@ torch2_cmake_args() {
   site=$(dirname "$root")
   # root first: its lib/ is then searched before /usr/lib (where Debian's LibTorch 1.13 may be)
   TORCH2_ARGS=(-DCMAKE_PREFIX_PATH="$root;$root/share/cmake"
-               -DTORCH_CUDA_ARCH_LIST="${TORCH_CUDA_ARCH_LIST:-9.0}")  # Hopper: H100 / H200
+               -DTORCH_CUDA_ARCH_LIST="${TORCH_CUDA_ARCH_LIST:-9.0}"  # Hopper: H100 / H200
+               # as in ./build (where the Python module needs it): the core library's compile
+               # lines are then the same, and ccache builds them once for both
+               -DCMAKE_POSITION_INDEPENDENT_CODE=ON)
   # One OpenMP runtime: the wheel ships its own libgomp.so.1, which the binaries load first
   # (their RUNPATH); the kernels' OpenMP code links that one too, not GCC's.
   [ -f "$root/lib/libgomp.so.1" ] && TORCH2_ARGS+=(-DOpenMP_gomp_LIBRARY="$root/lib/libgomp.so.1")

@@ -93,6 +93,17 @@ if(TREEMESH_WITH_TORCH)
   if(TORCH_SOURCES)
     add_library(treemesh_torch STATIC ${TORCH_SOURCES})
     target_link_libraries(treemesh_torch PUBLIC treemesh_core ${TORCH_LIBRARIES})
+    # The pip wheels ship their own fmt headers (fmt 12 in torch/include/fmt), found before
+    # Debian's (fmt 9, whose compiled library we link) in every file that sees LibTorch's
+    # include folder. Those files use that fmt header-only: its inline namespace (fmt::v12)
+    # keeps it apart from the core library's fmt::v9.
+    foreach(dir ${TORCH_INCLUDE_DIRS})
+      if(EXISTS "${dir}/fmt/format-inl.h")
+        target_compile_definitions(treemesh_torch PUBLIC FMT_HEADER_ONLY=1)
+        message(STATUS "treemesh: LibTorch ships fmt (${dir}/fmt): header-only in the files that include it")
+        break()
+      endif()
+    endforeach()
     target_compile_options(treemesh_torch PRIVATE -Wno-unused-parameter -Wno-sign-compare)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
       target_precompile_headers(treemesh_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)

@@ -24,11 +24,23 @@ TEST(CliBenchTrain, RunsWithDefaultThreadsAndReportsThePeakFraction) {
   ASSERT_EQ(test::run(bench + " --json 2>/dev/null", &out), 0) << out;
   const auto j = nlohmann::json::parse(out.substr(out.find('{')));
   EXPECT_EQ(j["device"], "cpu");
-  ASSERT_EQ(j["variants"].size(), 1u);
-  EXPECT_GT(j["variants"][0]["tokens_per_s"].get<double>(), 0);
-  const double f = j["variants"][0]["fraction_of_peak"].get<double>();
-  EXPECT_GT(f, 0);
-  EXPECT_LT(f, 1.5);
+  // bf16 autocast and fp32 side by side, each against its own GEMM peak, and auto's pick
+  ASSERT_EQ(j["variants"].size(), 2u);
+  EXPECT_EQ(j["variants"][0]["precision"], "bf16");
+  EXPECT_EQ(j["variants"][1]["precision"], "fp32");
+  for (const auto& v : j["variants"]) {
+    EXPECT_GT(v["tokens_per_s"].get<double>(), 0);
+    const double f = v["fraction_of_peak"].get<double>();
+    EXPECT_GT(f, 0);
+    EXPECT_LT(f, 1.5);
+  }
+  EXPECT_GT(j["gemm_peak_gflops_bf16"].get<double>(), 0);
+  EXPECT_GT(j["gemm_peak_gflops_fp32"].get<double>(), 0);
+  EXPECT_TRUE(j["precision_auto"] == "bf16" || j["precision_auto"] == "fp32") << j["precision_auto"];
+  ASSERT_EQ(test::run(bench + " --precision fp32 --json 2>/dev/null", &out), 0) << out;
+  const auto one = nlohmann::json::parse(out.substr(out.find('{')));
+  ASSERT_EQ(one["variants"].size(), 1u);
+  EXPECT_EQ(one["variants"][0]["precision"], "fp32");
   EXPECT_EQ(test::run(bench + " --device cuda:7 2>&1", &out), 1);
   EXPECT_NE(out.find("--device cuda:7"), std::string::npos) << out;
 }
