@@ -93,6 +93,10 @@ if(TREEMESH_WITH_TORCH)
   if(TORCH_SOURCES)
     add_library(treemesh_torch STATIC ${TORCH_SOURCES})
     target_link_libraries(treemesh_torch PUBLIC treemesh_core ${TORCH_LIBRARIES})
+    # The pip wheels' libtorch.so exports its own copy of std::filesystem (64 symbols), which
+    # would be found before libstdc++'s: std::filesystem::remove_all then jumped to address
+    # 0. libstdc++ named first on every consumer's link line comes first in the search.
+    target_link_options(treemesh_torch INTERFACE "LINKER:--push-state,--no-as-needed" "-lstdc++" "LINKER:--pop-state")
     # The pip wheels ship their own fmt headers (fmt 12 in torch/include/fmt), found before
     # Debian's (fmt 9, whose compiled library we link) in every file that sees LibTorch's
     # include folder. Those files use that fmt header-only: its inline namespace (fmt::v12)

@@ -91,16 +91,25 @@ TEST(CliScore, PointsDumpAndNoNormalizeReproduceWhatTheModelSaw) {
   const std::string nut = test::shared_dir() + "/meshes/objaverse_nut.obj";
   const std::string dir = test::temp_dir();
   std::string out;
-  ASSERT_EQ(test::run(test::cli() + " generate " + nut + " -o " + dir + "/g.obj --model " + kModel +
-                          " --points 512 --max-faces 40 --save-points " + dir + "/pts.xyz -q 2>&1",
-                      &out),
-            0)
-      << out;
-  ASSERT_EQ(test::run(test::cli() + " score " + dir + "/g.obj --points " + dir + "/pts.xyz --no-normalize --model " +
-                          kModel + " --dump " + dir + "/d.safetensors --json",
-                      &out),
-            0)
-      << out;
+  // A generated mesh need not be tokenizable (a vertex with two boundary fans, say), and which
+  // one a seed gives depends on LibTorch's arithmetic: the first of a few seeds whose mesh
+  // scores is re-scored.
+  int status = -1;
+  for (int seed = 0; seed < 6 && status != 0; ++seed) {
+    ASSERT_EQ(test::run(test::cli() + " generate " + nut + " -o " + dir + "/g.obj --model " + kModel +
+                            " --points 512 --max-faces 40 --seed " + std::to_string(seed) + " --save-points " + dir +
+                            "/pts.xyz -q 2>&1",
+                        &out),
+              0)
+        << out;
+    status = test::run(test::cli() + " score " + dir + "/g.obj --points " + dir + "/pts.xyz --no-normalize --model " +
+                           kModel + " --dump " + dir + "/d.safetensors --json",
+                       &out);
+    if (status != 0) {  // the only excuse
+      EXPECT_NE(out.find("not tokenizable"), std::string::npos) << out;
+    }
+  }
+  ASSERT_EQ(status, 0) << out;
   const auto j = nlohmann::json::parse(out);
   std::string data;
   const auto h = dump_header(read_file(dir + "/d.safetensors"), &data);
