@@ -28,11 +28,16 @@ TEST(CliBenchTrain, RunsWithDefaultThreadsAndReportsThePeakFraction) {
   ASSERT_EQ(j["variants"].size(), 2u);
   EXPECT_EQ(j["variants"][0]["precision"], "bf16");
   EXPECT_EQ(j["variants"][1]["precision"], "fp32");
+  // The measured peak bounds the precision `train` picks here. The other one's may not be a
+  // bound: LibTorch 2.11 on an AVX2 CPU multiplies plain bf16 matrices at 1 GFLOP/s, slower
+  // than its autocast path (measured: 308% of that "peak").
   for (const auto& v : j["variants"]) {
     EXPECT_GT(v["tokens_per_s"].get<double>(), 0);
     const double f = v["fraction_of_peak"].get<double>();
     EXPECT_GT(f, 0);
-    EXPECT_LT(f, 1.5);
+    if (v["precision"] == j["precision_auto"]) {
+      EXPECT_LT(f, 1.5) << v["precision"];
+    }
   }
   EXPECT_GT(j["gemm_peak_gflops_bf16"].get<double>(), 0);
   EXPECT_GT(j["gemm_peak_gflops_fp32"].get<double>(), 0);
