@@ -93,14 +93,16 @@ say "cuda tests: $(grep -E 'tests passed|tests failed' "$work/cuda-tests.log" | 
 # 3. benchmarks
 # batch and length: the attention scores of a step are B x H x N x (P + N) per layer, kept
 # for backward (batch 16 at 1,500 faces needed over 24 GB on the CPU)
-if [ "$device" = cpu ]; then tb=2 tf=500; bt=(--steps 2 --warmup 1); bd=(--at 100 --steps 4)
-else tb=8 tf=1000; bt=(--steps 10 --warmup 3); bd=(--at 100,10000 --steps 32); fi
+# (the CPU dry run decodes the small preset: paper-7bit's bf16 prefill alone takes many
+# minutes on a CPU without native bf16, where LibTorch's bf16 GEMM runs at 1-4 GFLOP/s)
+if [ "$device" = cpu ]; then tb=2 tf=500; bt=(--steps 2 --warmup 1); bd=(--preset small --at 100 --steps 4)
+else tb=8 tf=1000; bt=(--steps 10 --warmup 3); bd=(--preset paper-7bit --at 100,10000 --steps 32); fi
 bt+=(--batch "$tb" --accumulate 1 --max-faces "$tf")
 failed_log=bench-train.log
 "$tm" bench train --data .device/corpus --device "$device" --preset small-cpu "${bt[@]}" --json > "$work/bench-train.txt" 2> "$work/bench-train.log"
 grep -E "GEMM peak|tokens/s|^split|^full" "$work/bench-train.txt" | tee -a "$summary"
 failed_log=bench-decode.txt
-"$tm" bench decode --device "$device" --preset paper-7bit --bf16 "${bd[@]}" > "$work/bench-decode.txt" 2>&1
+"$tm" bench decode --device "$device" --bf16 "${bd[@]}" > "$work/bench-decode.txt" 2>&1
 tee -a "$summary" < "$work/bench-decode.txt" | tail -15
 failed_log=""
 say "benchmarks done ($(elapsed))"
