@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every build and test dependency of treemesh from Debian's repository.
 # Idempotent: packages already present are skipped by apt-get. Needs root.
+# Usage: scripts/install-deps.sh [PACKAGE...]   (with names: only those, e.g. for test-arm.sh)
 set -euo pipefail
 PKGS=(
   build-essential cmake ninja-build ccache pkg-config git
@@ -16,6 +17,7 @@ PKGS=(
   # clang and its runtime (libFuzzer, sanitizers) build the fuzz programs: scripts/fuzz.sh
   clang libclang-rt-14-dev
 )
+if [ $# -gt 0 ]; then PKGS=("$@"); fi
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -9,17 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/ccache-env.sh
-PKGS=(g++-aarch64-linux-gnu qemu-user libgtest-dev)
-missing=()
-for p in "${PKGS[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "test-arm: installing ${missing[*]}"
-  export DEBIAN_FRONTEND=noninteractive
-  apt-get update -qq
-  apt-get install -y -qq --no-install-recommends "${missing[@]}"
-fi
+scripts/install-deps.sh g++-aarch64-linux-gnu qemu-user libgtest-dev
 CXX=aarch64-linux-gnu-g++
 launch=()  # ccache where present: CI's fresh clone reuses the objects of an earlier run
 command -v ccache >/dev/null && launch=(ccache)
@@ -40,7 +30,7 @@ compile() {  # name:source:flags -> $OUT/name.o, rebuilt when the source or a he
   local name=${1%%:*} rest=${1#*:}
   local src=${rest%%:*} extra=${rest#*:}
   local obj="$OUT/$name.o"
-  if [ -f "$obj" ] && [ -z "$(find "$src" src/kernels include/treemesh/kernels -newer "$obj" -print -quit)" ]; then
+  if [ -f "$obj" ] && [ -z "$(find "$src" src/kernels include/treemesh/kernels tests/core/kernel_test_util.hpp -newer "$obj" -print -quit)" ]; then
     return 0
   fi
   # shellcheck disable=SC2086

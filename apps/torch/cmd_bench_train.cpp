@@ -55,7 +55,7 @@ struct Variant {
 };
 
 struct Measured {
-  std::string name;
+  std::string name, precision;
   int64_t steps = 0, tokens = 0, padded = 0, samples = 0;
   double seconds = 0, flops = 0;
   double batch = 0, encoder = 0, embed = 0, decoder = 0, heads = 0, backward = 0, optimizer = 0, wait = 0;
@@ -69,6 +69,7 @@ Measured run_variant(const Variant& v, const TrainData& data, int64_t warmup) {
   fs::remove_all(dir);
   Measured m;
   m.name = v.name;
+  m.precision = v.cfg.precision;
   TrainHooks hooks;
   int64_t seen = 0;
   hooks.on_step = [&](const StepRecord& r) {
@@ -187,7 +188,7 @@ int run_bench_train(const BenchTrainArgs& a) {
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   for (auto& m : results) {
     const double tps = double(m.tokens) / m.seconds, gf = m.flops / m.seconds / 1e9;
-    const double pk = peak[variants[size_t(&m - results.data())].cfg.precision];
+    const double pk = peak[m.precision];
     auto pct = [&](double s) { return 100.0 * s / m.seconds; };
     std::printf("%-42s %9.0f %9.3f %8.1f %7.1f%% %5.1f%% | %.0f %.0f %.0f %.0f %.0f %.0f %.0f %.0f\n", m.name.c_str(), tps,
                 m.seconds / double(m.steps), gf, 100 * gf * 1e9 / pk,
@@ -200,7 +201,7 @@ int run_bench_train(const BenchTrainArgs& a) {
     r["seconds_per_step"] = m.seconds / double(m.steps);
     r["model_gflop_per_step"] = m.flops / double(m.steps) / 1e9;
     r["gflops"] = gf;
-    r["precision"] = variants[size_t(&m - results.data())].cfg.precision;
+    r["precision"] = m.precision;
     r["fraction_of_peak"] = gf * 1e9 / pk;
     r["padding_fraction"] = double(m.padded - m.tokens) / double(std::max<int64_t>(1, m.padded));
     r["phases_s"] = {{"batch", m.batch},     {"encoder", m.encoder},   {"embed", m.embed},

@@ -293,9 +293,12 @@ int run_generate(GenerateArgs a) {
         // then a line every 5 s.
         if (!tty) {
           auto now = std::chrono::steady_clock::now();
-          const bool first = !first_face_shown && p.faces > 0;
-          if (!first && (!first_face_shown || now - last_line < std::chrono::seconds(5))) return;
-          first_face_shown = true;
+          if (!first_face_shown) {
+            if (p.faces == 0) return;
+            first_face_shown = true;
+          } else if (now - last_line < std::chrono::seconds(5)) {
+            return;
+          }
           last_line = now;
         }
         const std::string running =

@@ -14,40 +14,17 @@
 #include <string>
 #include <vector>
 
+#include "kernel_test_util.hpp"
 #include "treemesh/kernels/gemv.hpp"
 #include "treemesh/kernels/isa.hpp"
 
 namespace treemesh {
 namespace {
 
-uint16_t to_bf16(float f) {  // nearest even; the test values are finite
-  uint32_t u;
-  std::memcpy(&u, &f, 4);
-  u += 0x7fffu + ((u >> 16) & 1u);
-  return uint16_t(u >> 16);
-}
-
-float from_bf16(uint16_t v) {
-  uint32_t u = uint32_t(v) << 16;
-  float f;
-  std::memcpy(&f, &u, 4);
-  return f;
-}
-
-// Body calls on ragged ranges [0, 1), [1, 4), [4, 11), ...: a part's rows and the row blocks
-// get cut anywhere, as a splitter with other thread counts would cut them.
-void split_ragged(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  int64_t b = 0, len = 1;
-  while (b < rows) {
-    const int64_t e = std::min(rows, b + len);
-    body(ctx, b, e);
-    b = e;
-    len = len * 2 + 1;
-  }
-}
-void split_two_threads(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  split_rows_parallel(rows, 2, 8, ctx, body);
-}
+using test::from_bf16;
+using test::split_ragged;
+using test::split_two_threads;
+using test::to_bf16;
 
 // Every ISA, run under its override; one this CPU lacks is skipped.
 class Kernels : public ::testing::TestWithParam<Isa> {
