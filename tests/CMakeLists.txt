@@ -35,11 +35,14 @@ function(treemesh_torch_test_program name dir label)
     target_link_options(${name} PRIVATE -Wl,--no-as-needed)
     target_link_libraries(${name} PRIVATE ${TCMALLOC_LIB})
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS ${label})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS ${label} ${ARGN})
 endfunction()
 
 if(TREEMESH_WITH_TORCH AND TARGET treemesh_torch)
   treemesh_torch_test_program(treemesh_torch_tests torch torch)
   # GPU checks (label cuda): built in every torch build, each test skips where no GPU is.
   treemesh_torch_test_program(treemesh_cuda_tests cuda cuda)
+  # Minutes-long checks (label slow): the learning test trains a model from scratch. Their
+  # own time limit, since they share the 2 cores with the rest of the suite under ctest -j.
+  treemesh_torch_test_program(treemesh_slow_tests slow slow TIMEOUT 1500)
 endif()

@@ -14,6 +14,7 @@
 #include "full_commands.hpp"
 #include "model_cli_util.hpp"
 #include "treemesh/data/dataset.hpp"
+#include "treemesh/data/synth.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/model/model_config.hpp"
@@ -76,7 +77,7 @@ class ConfigFlags {
 };
 
 struct TrainArgs {
-  std::string data, preset, out, config, export_path, dtype = "bf16";
+  std::string data, synth, preset, out, config, export_path, dtype = "bf16";
   std::vector<std::string> files;
   bool resume = false;
   ConfigFlags run_flags;       // also applied when resuming: training longer, quiet
@@ -99,6 +100,7 @@ TrainConfig effective_config(const TrainArgs& a) {
     for (const std::string& f : a.files) c.files.push_back(fs::absolute(f).lexically_normal().string());
     c.data.clear();
   }
+  if (!a.synth.empty()) c.synth = a.synth;
   a.new_run_flags.apply(c);
   a.run_flags.apply(c);
   if (a.lr->count()) c.min_lr = std::min(c.min_lr, c.lr);  // the schedule never rises at the end
@@ -108,9 +110,39 @@ TrainConfig effective_config(const TrainArgs& a) {
 // The training and validation items of the config's data.
 struct LoadedData {
   std::unique_ptr<Dataset> dataset;
-  std::unique_ptr<MeshSource> source;
+  std::unique_ptr<MeshSource> source, synth, synth_val, mixed;
   TrainData data;
 };
+
+// Procedural meshes (TrainConfig::synth): alone, the synthetic items train and held-out
+// seeds validate; mixed with a dataset or files, synthetic items make up synth_weight of the
+// training items and validation stays on the other data.
+void add_synth(const TrainConfig& c, LoadedData& L, bool lead) {
+  const std::vector<SynthFamily> families = parse_synth_families(c.synth);
+  if (!L.source) {
+    L.synth = make_synth_source(families, 0, c.synth_items);
+    for (int64_t i = 0; i < L.synth->size(); ++i) L.data.train_items.push_back(i);
+    L.synth_val = make_synth_source(families, kSynthHeldOutSeed, std::max<int64_t>(1, c.val_samples));
+    L.data.train = L.synth.get();
+    L.data.val = L.synth_val.get();
+    L.data.val_items.clear();
+    for (int64_t i = 0; i < L.synth_val->size(); ++i) L.data.val_items.push_back(i);
+    if (lead)
+      fmt::print(stderr, "train: {} synthetic training meshes ({} families, seeds from 0), {} held-out validation meshes\n",
+                 L.data.train_items.size(), families.size(), L.data.val_items.size());
+    return;
+  }
+  const int64_t base = int64_t(L.data.train_items.size());
+  const int64_t n = std::min<int64_t>(c.synth_items, std::max<int64_t>(1, std::llround(base * c.synth_weight / (1 - c.synth_weight))));
+  L.synth = make_synth_source(families, 0, n);
+  L.mixed = make_concat_source(*L.source, *L.synth);
+  for (int64_t i = 0; i < n; ++i) L.data.train_items.push_back(L.source->size() + i);
+  L.data.train = L.mixed.get();
+  L.data.val = L.data.val_items.empty() ? nullptr : L.mixed.get();
+  if (lead)
+    fmt::print(stderr, "train: + {} synthetic training meshes ({} families): {:.0f}% of each epoch\n", n,
+               families.size(), 100.0 * double(n) / double(base + n));
+}
 
 LoadedData load_data(const TrainConfig& c, bool lead) {
   LoadedData L;
@@ -119,7 +151,7 @@ LoadedData load_data(const TrainConfig& c, bool lead) {
     L.source = make_file_source(c.files);
     for (int64_t i = 0; i < L.source->size(); ++i) L.data.train_items.push_back(i);
     L.data.val_items = L.data.train_items;
-  } else {
+  } else if (!c.data.empty()) {
     L.dataset = std::make_unique<Dataset>(Dataset::open(c.data));
     if (L.dataset->bits() != c.model.quant_bits)
       fail("{}: dataset has {}-bit meshes, the model is {}-bit", c.data, L.dataset->bits(), c.model.quant_bits);
@@ -141,8 +173,11 @@ LoadedData load_data(const TrainConfig& c, bool lead) {
                  L.data.train_items.size(), skipped, c.max_faces, L.data.val_items.size());
     if (L.data.train_items.empty()) fail("{}: split '{}' has no samples within the face limits", c.data, c.train_split);
   }
-  L.data.train = L.source.get();
-  L.data.val = L.data.val_items.empty() ? nullptr : L.source.get();
+  if (L.source) {
+    L.data.train = L.source.get();
+    L.data.val = L.data.val_items.empty() ? nullptr : L.source.get();
+  }
+  if (!c.synth.empty()) add_synth(c, L, lead);
   return L;
 }
 
@@ -154,6 +189,10 @@ const bool train_registered = cli::add_command(
       ConfigFlags& fresh = a->new_run_flags;
       sub.add_option("--data", a->data, "dataset folder (treemesh dataset build)");
       sub.add_option("--files", a->files, "train on these mesh files instead of a dataset");
+      sub.add_option("--synth", a->synth,
+                     "procedural meshes (treemesh dataset synth): 'all' or families; alone, or mixed with --data/--files");
+      fresh.add(sub, "--synth-weight", &TrainConfig::synth_weight,
+                "with --synth and --data/--files: the share of synthetic items per epoch");
       sub.add_option("--preset", a->preset, "model preset: tiny, small, paper-7bit, paper-9bit");
       sub.add_option("--out", a->out, "run folder (config, log, plot, checkpoints)")->required();
       sub.add_option("--config", a->config, "JSON train config (flags override it; see docs/train.md)");

@@ -37,6 +37,20 @@ class FileSource final : public MeshSource {
   std::vector<Mesh> meshes_;
 };
 
+class ConcatSource final : public MeshSource {
+ public:
+  ConcatSource(const MeshSource& a, const MeshSource& b) : a_(a), b_(b) {}
+  int64_t size() const override { return a_.size() + b_.size(); }
+  Mesh load(int64_t i) const override { return i < a_.size() ? a_.load(i) : b_.load(i - a_.size()); }
+  std::string name(int64_t i) const override { return i < a_.size() ? a_.name(i) : b_.name(i - a_.size()); }
+  int64_t length_hint(int64_t i) const override {
+    return i < a_.size() ? a_.length_hint(i) : b_.length_hint(i - a_.size());
+  }
+
+ private:
+  const MeshSource &a_, &b_;
+};
+
 // Quantize, clean and tokenize; false when the mesh is not usable. [O(V log V + F log F)]
 bool tokenize(const Mesh& normalized, const SampleOptions& opt, PreparedSample& out, std::string* why) {
   QuantMesh q;
@@ -64,6 +78,10 @@ bool tokenize(const Mesh& normalized, const SampleOptions& opt, PreparedSample& 
 
 std::unique_ptr<MeshSource> make_file_source(const std::vector<std::string>& paths) {
   return std::make_unique<FileSource>(paths);
+}
+
+std::unique_ptr<MeshSource> make_concat_source(const MeshSource& a, const MeshSource& b) {
+  return std::make_unique<ConcatSource>(a, b);
 }
 
 PreparedSample prepare_sample(const Mesh& mesh, const SampleOptions& opt, uint64_t seed) {

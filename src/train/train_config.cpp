@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "treemesh/data/synth.hpp"
 #include "treemesh/error.hpp"
 
 namespace treemesh {
@@ -19,6 +20,9 @@ std::string train_config_to_json(const TrainConfig& c) {
   ordered_json j;
   j["data"] = c.data;
   j["files"] = c.files;
+  j["synth"] = c.synth;
+  j["synth_weight"] = c.synth_weight;
+  j["synth_items"] = c.synth_items;
   j["train_split"] = c.train_split;
   j["val_split"] = c.val_split;
   j["max_faces"] = c.max_faces;
@@ -90,6 +94,9 @@ TrainConfig train_config_from_json(const std::string& text, const std::string& w
         c.files.push_back(e.get<std::string>());
       }
     }
+    else if (k == "synth") string(c.synth);
+    else if (k == "synth_weight") number(c.synth_weight);
+    else if (k == "synth_items") integer(c.synth_items);
     else if (k == "train_split") string(c.train_split);
     else if (k == "val_split") string(c.val_split);
     else if (k == "max_faces") integer(c.max_faces);
@@ -149,7 +156,17 @@ void validate(const TrainConfig& c) {
   auto need = [](bool ok, const char* what) {
     if (!ok) fail("train config: {}", what);
   };
-  need(!c.data.empty() || !c.files.empty(), "no training data (--data DATASET or files)");
+  need(!c.data.empty() || !c.files.empty() || !c.synth.empty(),
+       "no training data (--data DATASET, --files or --synth FAMILIES)");
+  if (!c.synth.empty()) {
+    try {
+      (void)parse_synth_families(c.synth);
+    } catch (const Error& e) {
+      fail("train config: {}", e.what());
+    }
+  }
+  need(c.synth_weight > 0 && c.synth_weight < 1, "synth_weight must be in (0, 1)");
+  need(c.synth_items >= 1 && c.synth_items <= 100000000, "synth_items must be in 1..100000000");
   need(c.data.empty() || c.files.empty(), "give either a dataset or mesh files, not both");
   need(c.steps > 0, "steps must be > 0");
   need(c.batch > 0 && c.batch <= 4096, "batch must be in 1..4096");

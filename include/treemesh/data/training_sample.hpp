@@ -32,6 +32,10 @@ class MeshSource {
 // Throws Error naming the first unreadable file. [O(total size)]
 std::unique_ptr<MeshSource> make_file_source(const std::vector<std::string>& paths);
 
+// Items 0..a.size()-1 are a's, the rest b's (names and hints passed through). Both sources
+// must outlive the result. [O(1)]
+std::unique_ptr<MeshSource> make_concat_source(const MeshSource& a, const MeshSource& b);
+
 struct SampleOptions {
   int bits = 7;
   int64_t points = 8192;

@@ -14,6 +14,12 @@ struct TrainConfig {
   // data
   std::string data;                  // a built dataset folder (dataset build)
   std::vector<std::string> files;    // or: mesh files (tests, memorization)
+  // and/or procedural meshes (dataset synth): "all" or a comma-separated family list. Alone,
+  // item i of synth_items is drawn on demand and validation uses held-out seeds; with data
+  // or files, synth_weight is the share of synthetic items in each epoch.
+  std::string synth;
+  double synth_weight = 0.5;
+  int64_t synth_items = 1000000;
   std::string train_split = "train", val_split = "val";
   int64_t max_faces = 5500;          // samples above this (after cleaning) are skipped
   int64_t min_faces = 1;
