@@ -117,6 +117,8 @@ struct LoadedData {
 // Procedural meshes (TrainConfig::synth): alone, the synthetic items train and held-out
 // seeds validate; mixed with a dataset or files, synthetic items make up synth_weight of the
 // training items and validation stays on the other data.
+std::string count_families(size_t n) { return fmt::format("{} {}", n, n == 1 ? "family" : "families"); }
+
 void add_synth(const TrainConfig& c, LoadedData& L, bool lead) {
   const std::vector<SynthFamily> families = parse_synth_families(c.synth);
   if (!L.source) {
@@ -128,8 +130,8 @@ void add_synth(const TrainConfig& c, LoadedData& L, bool lead) {
     L.data.val_items.clear();
     for (int64_t i = 0; i < L.synth_val->size(); ++i) L.data.val_items.push_back(i);
     if (lead)
-      fmt::print(stderr, "train: {} synthetic training meshes ({} families, seeds from 0), {} held-out validation meshes\n",
-                 L.data.train_items.size(), families.size(), L.data.val_items.size());
+      fmt::print(stderr, "train: {} synthetic training meshes ({}, seeds from 0), {} held-out validation meshes\n",
+                 L.data.train_items.size(), count_families(families.size()), L.data.val_items.size());
     return;
   }
   const int64_t base = int64_t(L.data.train_items.size());
@@ -140,8 +142,8 @@ void add_synth(const TrainConfig& c, LoadedData& L, bool lead) {
   L.data.train = L.mixed.get();
   L.data.val = L.data.val_items.empty() ? nullptr : L.mixed.get();
   if (lead)
-    fmt::print(stderr, "train: + {} synthetic training meshes ({} families): {:.0f}% of each epoch\n", n,
-               families.size(), 100.0 * double(n) / double(base + n));
+    fmt::print(stderr, "train: + {} synthetic training meshes ({}): {:.0f}% of each epoch\n", n,
+               count_families(families.size()), 100.0 * double(n) / double(base + n));
 }
 
 LoadedData load_data(const TrainConfig& c, bool lead) {

@@ -481,6 +481,43 @@ TEST(TrainConfigJson, RoundTripAndErrors) {
   EXPECT_THROW(validate(bad), Error);
 }
 
+TEST(TrainSynth, AloneOrMixedTheRunSaysWhatItDraws) {
+  TrainConfig c = train_config_from_json("{\"synth\": \"box,torus\", \"synth_weight\": 0.25}", "x");
+  EXPECT_EQ(c.synth, "box,torus");
+  EXPECT_EQ(train_config_from_json(train_config_to_json(c), "x").synth_weight, 0.25);
+  validate(c);
+  c.synth = "box,sphere";
+  try {
+    validate(c);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown family 'sphere'"), std::string::npos) << e.what();
+  }
+  c.synth = "box", c.synth_weight = 1;
+  EXPECT_THROW(validate(c), Error);
+
+  // Two short runs through the CLI: synthetic meshes alone (held-out validation), and mixed
+  // with three mesh files at a quarter of each epoch.
+  const std::string alone = temp_dir("synth_alone"), mixed = temp_dir("synth_mixed");
+  std::string out;
+  ASSERT_EQ(test::run(treemesh::test::cli() + " train --synth box,pyramid --preset tiny --precision fp32 --steps 2 " +
+                          "--val-every 2 --val-samples 2 --out " + alone + " -q",
+                      &out), 0) << out;
+  EXPECT_NE(out.find("1000000 synthetic training meshes (2 families, seeds from 0), 2 held-out validation meshes"),
+            std::string::npos) << out;
+  std::string files;
+  for (auto& f : test::real_game_meshes()) files += " " + f;
+  ASSERT_EQ(test::run(treemesh::test::cli() + " train --files" + files + " --synth voxels --synth-weight 0.25 " +
+                          "--preset tiny --precision fp32 --steps 2 --val-every 2 --val-samples 1 --out " + mixed + " -q",
+                      &out), 0) << out;
+  EXPECT_NE(out.find("+ 1 synthetic training meshes (1 family): 25% of each epoch"), std::string::npos) << out;
+  const nlohmann::json saved = nlohmann::json::parse(read_file(mixed + "/config.json"));
+  EXPECT_EQ(saved["synth"], "voxels");
+  EXPECT_EQ(saved["synth_weight"], 0.25);
+  fs::remove_all(alone);
+  fs::remove_all(mixed);
+}
+
 TEST(TrainSchedule, WarmupThenCosine) {
   TrainConfig c;
   c.lr = 1e-3, c.min_lr = 1e-4, c.warmup = 10, c.steps = 110;
