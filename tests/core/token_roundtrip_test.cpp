@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "test_util.hpp"
+#include "treemesh/data/synth.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/halfedge.hpp"
 #include "treemesh/mesh/io.hpp"
@@ -83,7 +84,16 @@ TEST(RoundTrip, GeneratedMeshesAt7And9Bits) {
 }
 
 TEST(RoundTrip, EveryBitDepth) {
-  for (int bits = 5; bits <= 10; ++bits) check_round_trip(torus(16, 8), bits, "torus @" + std::to_string(bits));
+  // The torus's 128 vertices stay distinct on every grid from 5 bits up.
+  for (int bits = 5; bits <= 10; ++bits)
+    EXPECT_TRUE(check_round_trip(torus(16, 8), bits, "torus @" + std::to_string(bits))) << bits;
+}
+
+TEST(RoundTrip, SyntheticFamilies) {
+  // Every procedural family (dataset synth) is promised tokenizable at 7 bits: the full round trip.
+  for (SynthFamily f : synth_families())
+    for (uint64_t seed = 0; seed < 5; ++seed)
+      EXPECT_TRUE(check_round_trip(synth_mesh(f, seed), 7, synth_family_name(f) + " " + std::to_string(seed)));
 }
 
 TEST(RoundTrip, AssimpTestModels) {
