@@ -20,6 +20,10 @@ const Column kColumns[] = {
     {"flipped_fraction", [](const PairMetrics& m) { return m.flipped_fraction; }},
     {"pred_faces", [](const PairMetrics& m) { return double(m.pred.faces); }},
     {"ref_faces", [](const PairMetrics& m) { return double(m.ref.faces); }},
+    // the output's faces over the reference's (the synthetic gate: median within 25% of 1)
+    {"faces_ratio", [](const PairMetrics& m) { return m.ref.faces ? double(m.pred.faces) / double(m.ref.faces) : 0.0; }},
+    // 1 for a closed (watertight) manifold output: the mean is the share of closed outputs
+    {"closed", [](const PairMetrics& m) { return m.pred.watertight && m.pred.manifold ? 1.0 : 0.0; }},
 };
 
 double mean_of(std::vector<double> v) {
@@ -116,20 +120,23 @@ std::string rows_to_markdown(const std::vector<EvalRow>& rows) {
                       m.flipped_fraction, m.pred.faces, m.pred.vertices, m.pred.components,
                       yes_no(m.pred.manifold), yes_no(m.pred.watertight));
   }
-  md += "\n| summary | method | CD | CD surf | NC | \\|NC\\| | flipped | faces |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
+  md += "\n| summary | method | CD | CD surf | NC | \\|NC\\| | flipped | faces | faces / ref | closed |\n"
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (auto& [method, members] : by_method(rows)) {
     nlohmann::json s = summary(members);
     for (const char* stat : {"mean", "median"})
-      md += fmt::format("| {} ({}) | {} | {:.5f} | {:.5f} | {:.4f} | {:.4f} | {:.3f} | {:.0f} |\n", stat, members.size(),
-                        method.empty() ? "-" : method, s["chamfer"][stat].get<double>(),
+      md += fmt::format("| {} ({}) | {} | {:.5f} | {:.5f} | {:.4f} | {:.4f} | {:.3f} | {:.0f} | {:.2f} | {:.0f}% |\n", stat,
+                        members.size(), method.empty() ? "-" : method, s["chamfer"][stat].get<double>(),
                         s["chamfer_surface"][stat].get<double>(), s["nc"][stat].get<double>(),
                         s["abs_nc"][stat].get<double>(), s["flipped_fraction"][stat].get<double>(),
-                        s["pred_faces"][stat].get<double>());
+                        s["pred_faces"][stat].get<double>(), s["faces_ratio"][stat].get<double>(),
+                        100 * s["closed"]["mean"].get<double>());
   }
   if (!rows.empty())
     md += fmt::format("\nCD: mean Euclidean nearest-sample distance (not squared), {} points per mesh, "
                       "both directions averaged; CD surf: samples to the exact other surface; "
-                      "normalization: {} (bbox centered, diagonal 1).\n",
+                      "faces / ref: the output's faces over the reference's; closed: the share of outputs that "
+                      "are watertight and manifold (in both rows); normalization: {} (bbox centered, diagonal 1).\n",
                       rows[0].metrics.points, to_string(rows[0].metrics.normalization));
   return md;
 }
