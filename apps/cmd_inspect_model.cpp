@@ -67,27 +67,21 @@ int run(const Options& o) {
     for (const auto& [k, v] : st->metadata()) j["metadata_keys"].push_back(k);
     if (!src.config().empty()) j["config"] = src.config();
   }
-  bool valid = false;
-  try {
-    const ModelConfig cfg = src.model_config();
-    j["model_config"] = nlohmann::json::parse(config_to_json(cfg));
-    j["model"] = describe(cfg);
-    j["config_source"] = (src.format() != WeightsFormat::Torch && src.config().contains("model_config")) ? "stored" : "inferred from shapes";
-    const LayoutCheck check = check_state_dict(src.named_shapes(), expected_state_dict(cfg));
-    if (check.ok()) {
-      src.check_point_embed_basis();
-      const SourceTensor* b = src.find(kPointEmbedBasisKey);
-      j["basis"] = b->dtype == DType::Float32 ? "float32, exact"
-                                              : fmt::format("{}, within rounding of the fixed values (loaders use the exact float32 ones)",
-                                                            dtype_name(b->dtype));
-    }
-    valid = check.ok();
-    j["valid"] = valid;
-    j["verdict"] = valid ? fmt::format("matches the reference layout ({} keys)", src.tensors().size()) : check.message();
-  } catch (const Error& e) {
-    j["valid"] = false;
-    j["verdict"] = e.what();
+  const ReferenceLayoutCheck check = check_reference_layout(src);
+  if (check.has_config) {
+    j["model_config"] = nlohmann::json::parse(config_to_json(check.config));
+    j["model"] = describe(check.config);
+    j["config_source"] = check.config_stored ? "stored" : "inferred from shapes";
   }
+  if (check.ok) {
+    const SourceTensor* b = src.find(kPointEmbedBasisKey);
+    j["basis"] = b->dtype == DType::Float32 ? "float32, exact"
+                                            : fmt::format("{}, within rounding of the fixed values (loaders use the exact float32 ones)",
+                                                          dtype_name(b->dtype));
+  }
+  const bool valid = check.ok;
+  j["valid"] = valid;
+  j["verdict"] = check.verdict;
   if (o.json) {
     std::printf("%s\n", j.dump(1).c_str());
   } else {

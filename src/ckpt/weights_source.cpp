@@ -208,4 +208,33 @@ void WeightsSource::read_as(const SourceTensor& t, DType to, void* dst, size_t b
   convert_floats(t.dtype, tmp.data(), to, dst, n);
 }
 
+ReferenceLayoutCheck check_reference_layout(const WeightsSource& src) {
+  ReferenceLayoutCheck r;
+  try {
+    r.config = src.model_config();
+    r.has_config = true;
+    r.config_stored = src.format() != WeightsFormat::Torch && src.config().contains("model_config");
+    const LayoutCheck check = check_state_dict(src.named_shapes(), expected_state_dict(r.config));
+    if (check.ok()) src.check_point_embed_basis();
+    r.ok = check.ok();
+    r.verdict = r.ok ? fmt::format("matches the reference layout ({} keys)", src.tensors().size()) : check.message();
+  } catch (const Error& e) {
+    r.ok = false;
+    r.verdict = e.what();
+  }
+  return r;
+}
+
+void read_every_tensor(const WeightsSource& src) {
+  std::vector<unsigned char> buf;
+  auto read_one = [&](const SourceTensor& t) {
+    buf.resize(t.bytes());
+    src.read(t, buf.data(), buf.size());
+  };
+  for (const SourceTensor& t : src.tensors()) {
+    read_one(t);
+    if (const SourceTensor* sc = src.int8_scale(t)) read_one(*sc);
+  }
+}
+
 }  // namespace treemesh

@@ -87,4 +87,22 @@ class WeightsSource {
   WeightsSource();
 };
 
+// The check of `inspect-model --strict` and of the model store (ckpt/model_store.hpp): the
+// file's model config (stored, else inferred from its shapes), its state dict compared key by
+// key with expected_state_dict(config), and the fixed PointEmbed basis. A config that cannot
+// be inferred or a wrong basis is a failed check, not an exception. [O(keys)]
+struct ReferenceLayoutCheck {
+  bool ok = false;
+  std::string verdict;         // "matches the reference layout (71 keys)", else what does not
+  bool has_config = false;     // `config` holds the file's model sizes
+  bool config_stored = false;  // taken from the file's own config, not inferred from shapes
+  ModelConfig config;
+};
+ReferenceLayoutCheck check_reference_layout(const WeightsSource& src);
+
+// Reads every tensor once, in stored dtype, with the file's checksums on (zip and .tmw
+// CRC-32): a spliced or truncated download whose table of contents survived fails here.
+// Throws Error naming the file and tensor. [O(size), one tensor in memory at a time]
+void read_every_tensor(const WeightsSource& src);
+
 }  // namespace treemesh
