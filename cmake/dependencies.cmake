@@ -5,6 +5,7 @@
 #   Qhull          the convex-hull baseline
 #   PNG            render, gallery thumbnails
 #   LibArchive     dataset fetch
+#   CURL           model fetch: the published weights, any https URL, the hub (libcurl4-openssl-dev)
 #   Open3D         Poisson / ball-pivoting baselines (src/CMakeLists.txt)
 # A machine without the required packages (a GPU box with only a pip PyTorch) can point
 # TREEMESH_VENDOR_DIR at a folder holding their headers (include/), libz.a (lib/) and a
@@ -61,3 +62,4 @@ treemesh_optional(meshoptimizer "decimation")
 treemesh_optional(Qhull "the convex-hull baseline")
 treemesh_optional(PNG "render and gallery thumbnails")
 treemesh_optional(LibArchive "dataset fetch")
+treemesh_optional(CURL "model fetch over HTTP(S): download the weights by hand instead")

@@ -67,7 +67,7 @@ if [ -n "$torch_prefix" ]; then
   cmake_args+=("${TORCH2_ARGS[@]}")
 fi
 if [ "$bare" = 1 ]; then
-  for p in fmt nlohmann_json CLI11 nanoflann GTest assimp meshoptimizer Qhull PNG LibArchive Open3D benchmark; do
+  for p in fmt nlohmann_json CLI11 nanoflann GTest assimp meshoptimizer Qhull PNG LibArchive CURL Open3D benchmark; do
     cmake_args+=(-DCMAKE_DISABLE_FIND_PACKAGE_$p=ON)
   done
 fi

@@ -9,6 +9,8 @@ PKGS=(
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev libpng-dev
   libtorch-dev libopenblas0-openmp libtcmalloc-minimal4 libgoogle-perftools-dev
   libqhull-dev libopen3d-dev chromium libgloo-dev libarchive-dev
+  # `treemesh model fetch` (the published weights over https): libcurl with OpenSSL
+  libcurl4-openssl-dev
   assimp-testmodels
   # the viewer bundle of `treemesh view` (scripts/build-web.sh): three.js r111 and esbuild
   libjs-three esbuild

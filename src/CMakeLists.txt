@@ -38,6 +38,7 @@ treemesh_core_optional(meshoptimizer mesh/decimate.cpp meshoptimizer::meshoptimi
 treemesh_core_optional(Qhull eval/convex_hull.cpp Qhull::qhull_r)
 treemesh_core_optional(PNG eval/png_codec.cpp PNG::PNG)
 treemesh_core_optional(LibArchive data/archive.cpp LibArchive::LibArchive)
+treemesh_core_optional(CURL util/http_fetch.cpp CURL::libcurl)
 # The source tree, for the default model and viewer bundle of a binary run from its build
 # folder (an installed one finds PREFIX/share/treemesh relative to itself: install_paths.hpp),
 # from the generated treemesh_build_paths.h (see the top CMakeLists.txt).
