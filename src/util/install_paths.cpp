@@ -6,6 +6,7 @@
 #include <system_error>
 #include <vector>
 
+#include "treemesh/ckpt/model_store.hpp"
 #include "treemesh/error.hpp"
 
 #if __has_include("treemesh_build_paths.h")
@@ -54,13 +55,11 @@ std::string source_tree_dir() {
 }
 
 ModelChoice resolve_model(const std::string& given) {
-  if (given == "7bit" || given == "9bit") {
-    std::string file = "treemeshgpt_" + given + ".pt";
-    const char* dir = env_or_null("TREEMESH_MODEL_DIR");
-    if (dir && is_file(fs::path(dir) / file)) return {(fs::path(dir) / file).string(), "$TREEMESH_MODEL_DIR"};
-    fail("--model {}: {} not found {}; download it from the reference's release "
-         "(github.com/sail-sg/TreeMeshGPT, about 1.6 GiB) and put it in a folder named by $TREEMESH_MODEL_DIR",
-         given, file, dir ? fmt::format("in $TREEMESH_MODEL_DIR ({})", dir) : "($TREEMESH_MODEL_DIR is not set)");
+  if (is_store_spec(given)) {  // 7bit, 9bit, an address, hf:...: the model store, fetched once
+    const ModelStoreSettings s = ModelStoreSettings::from_env();
+    const StoreResult r = ensure_model(given, s);
+    const char* where = env_or_null("TREEMESH_MODEL_DIR") ? "$TREEMESH_MODEL_DIR" : "the model folder";
+    return {r.path, r.fetched ? fmt::format("fetched into {}", where) : std::string(where)};
   }
   if (!given.empty()) return {given, "--model"};
   if (const char* env = env_or_null("TREEMESH_MODEL")) return {env, "$TREEMESH_MODEL"};

@@ -56,8 +56,9 @@ TEST(CliGenerate, DefaultModelWithoutModelOption) {
             0)
       << out;
   EXPECT_NE(out.find("model: random:tiny:5 ($TREEMESH_MODEL)"), std::string::npos) << out;
-  // a published name that is not there says where to put it and where to get it
-  EXPECT_EQ(test::run("TREEMESH_MODEL_DIR=" + dir + " " + test::cli() + " generate " + kNut + " -o " + dir +
+  // a published name that is not there says where to put it and where to get it (offline:
+  // it is fetched otherwise, tests/core/ckpt_model_store_test.cpp)
+  EXPECT_EQ(test::run("TREEMESH_OFFLINE=1 TREEMESH_MODEL_DIR=" + dir + " " + test::cli() + " generate " + kNut + " -o " + dir +
                           "/c.obj --model 9bit 2>&1",
                       &out),
             1);
