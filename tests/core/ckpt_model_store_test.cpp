@@ -734,7 +734,7 @@ TEST_F(ModelStore, CliFetchAndList) {
     if (r.path == "/tiny.pt") serve_file(fd, r, tiny_bytes());
     else respond(fd, 404, "Not Found", {}, "");
   });
-  const std::string env = "no_proxy=127.0.0.1 TREEMESH_FETCH_RETRIES=0 TREEMESH_MODEL_DIR=" + s.dir + " ";
+  const std::string env = "no_proxy=127.0.0.1 TREEMESH_OFFLINE= TREEMESH_FETCH_RETRIES=0 TREEMESH_MODEL_DIR=" + s.dir + " ";
   std::string out;
   ASSERT_EQ(test::run("(" + env + test::cli() + " model fetch " + srv.url("/tiny.pt") + " 2>" + root + "/err.txt)", &out), 0)
       << out << ckpt_test::slurp(root + "/err.txt");
