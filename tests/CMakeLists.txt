@@ -44,5 +44,5 @@ if(TREEMESH_WITH_TORCH AND TARGET treemesh_torch)
   treemesh_torch_test_program(treemesh_cuda_tests cuda cuda)
   # Minutes-long checks (label slow): the learning test trains a model from scratch. Their
   # own time limit, since they share the 2 cores with the rest of the suite under ctest -j.
-  treemesh_torch_test_program(treemesh_slow_tests slow slow TIMEOUT 1500)
+  treemesh_torch_test_program(treemesh_slow_tests slow slow TIMEOUT 2400)
 endif()
