@@ -22,24 +22,37 @@ def card():
     return yaml.safe_load(text[4:end]), text[end + 5:]
 
 
+def table_row(body, prefix):
+    """The cells of the one table row of the card body that starts with `prefix`."""
+    rows = [line for line in body.splitlines() if line.startswith(prefix)]
+    assert len(rows) == 1, (prefix, rows)
+    return [c.strip() for c in rows[0].strip().strip("|").split("|")]
+
+
 def test_front_matter_has_the_hub_fields():
     meta, body = card()
     assert meta["license"] == "cc-by-sa-4.0" and "CC-BY-SA-4.0" in body
     assert meta["library_name"] == "treemesh"
     assert "treemeshgpt" in meta["tags"] and meta["datasets"] and meta["metrics"]
-    results = meta["model-index"][0]["results"]
-    values = {m["name"]: m["value"] for r in results for m in r["metrics"]}
-    # Each value is the one in the card's own tables (the held-out minetest medians, the
-    # final validation loss), not a number of its own.
-    assert values["median Chamfer distance (mean nearest-sample distance, not squared; unit bounding-box diagonal)"] == 0.10175
-    assert "| median (132) | treemesh | 0.10175 | 0.10130 | 0.0304 | 0.5109 | 0.456 | 70 |" in body
-    assert values["median normal consistency (NC)"] == 0.0304 and values["median |NC|"] == 0.5109
-    assert values["median generated faces"] == 70
-    assert values["validation loss (CE z + y + x, nats per position)"] == 7.85 and "2500: 7.85" in body
+    results = {r["dataset"]["split"]: {m["name"]: m["value"] for m in r["metrics"]}
+               for r in meta["model-index"][0]["results"]}
+    # Each value is the one in the card's own tables (the medians of the bench quality runs,
+    # the final validation loss), not a number of its own.
+    for split, count in (("eval", 132), ("synthetic-held-out", 200)):
+        values = results[split]
+        cells = table_row(body, f"| median ({count}) | treemesh |")
+        assert float(cells[2]) == values["median Chamfer distance (mean nearest-sample distance, not squared; unit bounding-box diagonal)"]
+        assert float(cells[4]) == values["median normal consistency (NC)"]
+        assert float(cells[5]) == values["median |NC|"]
+        assert float(cells[7]) == values["median generated faces"]
+    closed = table_row(body, "| mean (200) | treemesh |")[9]
+    assert float(closed.rstrip("%")) == results["synthetic-held-out"]["closed (watertight and manifold) outputs, percent"]
+    val = results["synthetic-val"]["validation loss (CE z + y + x, nats per position)"]
+    assert f"| {val:.3f} |" in body
 
 
 def test_configs_hold_no_machine_paths():
-    for name in ("config.json", "config_stage3.json"):
+    for name in ("config.json", "config_stage3.json", "config_stage4.json", "config_stage5.json"):
         with open(os.path.join(MODEL, name)) as f:
             cfg = json.load(f)
         for key, value in cfg.items():
