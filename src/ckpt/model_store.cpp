@@ -59,21 +59,6 @@ std::string safe_name(std::string_view s) {
   return r;
 }
 
-// "%41" decoding of one path segment (a file name in an address). [O(n)]
-std::string percent_decode(std::string_view s) {
-  std::string r;
-  for (size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-      r += char(std::stoi(std::string(s.substr(i + 1, 2)), nullptr, 16));
-      i += 2;
-    } else {
-      r += s[i];
-    }
-  }
-  return r;
-}
-
 std::string host_of(const std::string& url) {
   const size_t p = url.find("://");
   if (p == std::string::npos) return "";
@@ -91,7 +76,7 @@ std::string query_value(const std::string& url, const std::string& name) {
   while (!qs.empty()) {
     const size_t amp = qs.find('&');
     std::string_view kv = qs.substr(0, amp);
-    if (kv.substr(0, name.size() + 1) == name + "=") return percent_decode(kv.substr(name.size() + 1));
+    if (kv.substr(0, name.size() + 1) == name + "=") return url_unescape(kv.substr(name.size() + 1), false);
     qs = amp == std::string_view::npos ? std::string_view() : qs.substr(amp + 1);
   }
   return "";
@@ -322,7 +307,7 @@ ModelSpec parse_model_spec(const std::string& spec, const ModelStoreSettings& s)
         return m;
       }
     }
-    m.file = safe_name(percent_decode(path.substr(path.rfind('/') + 1)));
+    m.file = safe_name(url_unescape(path.substr(path.rfind('/') + 1), false));
     return m;
   }
   fail("--model {}: not 7bit, 9bit, an http(s) address or hf:ORG/REPO/FILE", spec);

@@ -135,23 +135,6 @@ std::string attribute(const std::vector<std::pair<std::string, std::string>>& at
   return "";
 }
 
-// "%41" -> "A", "+" -> " " (a query value as forms encode it). [O(n)]
-std::string url_unescape(std::string_view s) {
-  std::string r;
-  for (size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '+') {
-      r += ' ';
-    } else if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-               std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-      r += char(std::stoi(std::string(s.substr(i + 1, 2)), nullptr, 16));
-      i += 2;
-    } else {
-      r += s[i];
-    }
-  }
-  return r;
-}
-
 // scheme://host[:port] of an absolute address, "" when it has none. [O(n)]
 std::string origin_of(const std::string& url) {
   const size_t p = url.find("://");
@@ -170,6 +153,22 @@ std::string resolve_reference(const std::string& ref, const std::string& page_ur
 }
 
 }  // namespace
+
+std::string url_unescape(std::string_view s, bool plus_is_space) {
+  std::string r;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (plus_is_space && s[i] == '+') {
+      r += ' ';
+    } else if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+               std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+      r += char(std::stoi(std::string(s.substr(i + 1, 2)), nullptr, 16));
+      i += 2;
+    } else {
+      r += s[i];
+    }
+  }
+  return r;
+}
 
 std::string url_escape(std::string_view s) {
   static const char* hex = "0123456789ABCDEF";

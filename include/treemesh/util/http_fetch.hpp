@@ -72,5 +72,7 @@ std::string html_page_summary(std::string_view page);
 // The text of `s` with "%XX" escapes for everything but unreserved characters, for a query
 // value. [O(n)]
 std::string url_escape(std::string_view s);
+// "%41" -> "A"; with plus_is_space also "+" -> " " (a query value as forms encode it). [O(n)]
+std::string url_unescape(std::string_view s, bool plus_is_space = true);
 
 }  // namespace treemesh
