@@ -46,10 +46,7 @@ int run_synth(const SynthArgs& a) {
   const std::vector<SynthFamily> families = parse_synth_families(a.families);
   const uint64_t first = a.held_out ? kSynthHeldOutSeed + a.first_seed : a.first_seed;
   if (a.out.empty() && a.gallery.empty()) cli::usage_fail("dataset synth: give --out DIR, --gallery FILE, or both");
-  if (!a.gallery.empty()) {
-    const std::string ext = fs::path(a.gallery).extension().string();
-    if (ext != ".html" && ext != ".png") cli::usage_fail("{}: --gallery writes .html or .png", a.gallery);
-  }
+  if (!a.gallery.empty()) cli::check_output_file(a.gallery, {}, {"html", "png"});
   if (!a.out.empty()) {
     if (a.count <= 0) cli::usage_fail("dataset synth: --out needs --count N (meshes per family)");
     fs::create_directories(a.out);
