@@ -27,6 +27,7 @@ struct BenchArgs {
   bool bf16 = false, json = false, torch_gemv = false, int8 = false;
   int64_t batch = 1;  // > 1: also time that many sequences decoded together
   std::string device = "cpu";
+  std::string bf16_matmul = "auto";
   int threads = 0;
 };
 
@@ -153,7 +154,11 @@ int run_bench(const BenchArgs& a) {
   const double encoder_s = seconds_since(t0);
   auto prefix = torch::randn({1, P, cfg.width}).to(dtype).to(dev);
   double prefill_fp32_attention_s = 0;
-  const bool compare_prefill = a.bf16 && dev.is_cpu();
+  set_bf16_matmul(a.bf16_matmul == "native"    ? Bf16Matmul::native
+                  : a.bf16_matmul == "widened" ? Bf16Matmul::widened
+                                               : Bf16Matmul::automatic);
+  const bool widened = a.bf16 && dev.is_cpu() && bf16_matmul_widened();
+  const bool compare_prefill = a.bf16 && dev.is_cpu() && !widened;  // widened: one attention path
   if (compare_prefill) {
     set_fast_prefix(false);
     t0 = Clock::now();
@@ -184,6 +189,7 @@ int run_bench(const BenchArgs& a) {
   out["step_weight_bytes"] = weight_bytes;
   out["encoder_seconds"] = encoder_s;
   out["prefill_seconds"] = prefill_s;
+  if (a.bf16) out["prefill_products"] = widened ? "fp32 (bf16 weights widened)" : "bf16";
   if (compare_prefill) out["prefill_fp32_attention_seconds"] = prefill_fp32_attention_s;
   out["prefix_seconds"] = encoder_s + prefill_s;
   // the prefill's matrix products (the prefix alone: n = 0), all layers counted
@@ -287,6 +293,7 @@ int run_bench(const BenchArgs& a) {
     if (compare_prefill)
       std::printf(" (prefill with the fp32 attention path: %.2f s, %.2fx)", prefill_fp32_attention_s,
                   prefill_fp32_attention_s / std::max(1e-9, prefill_s));
+    if (widened) std::printf(" (products in fp32 over the bf16 weights: this CPU has no AVX512-BF16)");
     std::printf("\nmemory bandwidth (best before/after): copy %.1f GB/s, triad %.1f GB/s, read %.1f GB/s; weights "
                 "read per step %.1f MB\n", bw.copy / 1e9, bw.triad / 1e9, bw.read / 1e9, double(weight_bytes) / 1e6);
     if (a.int8)
@@ -344,6 +351,11 @@ const bool registered = add_command(
                  "also time N sequences decoding together (generate --samples N), beside one")
       ->check(CLI::Range(int64_t{1}, kDecodeBatchRows));
   sub.add_option("--device", a->device, "cpu or cuda[:N]")->capture_default_str();
+  sub.add_option("--bf16-matmul", a->bf16_matmul,
+                 "a bf16 model's many-row products on the CPU: auto (fp32 over widened weights where the CPU "
+                 "lacks AVX512-BF16), native (LibTorch's bf16 GEMM) or widened")
+      ->check(CLI::IsMember({"auto", "native", "widened"}))
+      ->capture_default_str();
   add_threads_option(sub, a->threads);
   return [a] { return run_bench(*a); };
 });

@@ -71,15 +71,16 @@ struct Step<V, Bf16Elems> {
 
 // The fixed-count loops over rows, inputs and chunks carry `#pragma GCC unroll`: at -O2 GCC
 // otherwise keeps the accumulator arrays in memory, and every FMA waits for a store and a load.
-// R rows from r times NB inputs from b0, one accumulator per (row, input), each row stream
-// prefetched V::kPrefetch bytes ahead. Every (row, input) sum runs the same instructions in
-// the same order whatever R, NB and the row split are, so a batch gives each input bit for
-// bit what it gets alone. [O(R NB in)]
+// R rows r, r + rs, ..., r + (R-1) rs times NB inputs from b0, one accumulator per (row,
+// input), each row prefetched V::kPrefetch bytes ahead (past its end: the next row of its
+// stream, r + 1 + k rs). Every (row, input) sum runs the same instructions in the same order
+// whatever R, rs, NB and the row split are, so a batch gives each input bit for bit what it
+// gets alone. [O(R NB in)]
 template <class V, class E, int R, int NB>
-inline void gemv_block(const GemvJob& j, int64_t r, int64_t b0, int64_t vec) {
+inline void gemv_block(const GemvJob& j, int64_t r, int64_t rs, int64_t b0, int64_t vec) {
   using S = Step<V, E>;
   using T = typename E::T;
-  const int64_t in = j.in;
+  const int64_t in = j.in, step = rs * in;
   const T* w0 = static_cast<const T*>(j.W) + r * in;
   const T* x0 = static_cast<const T*>(j.x) + b0 * in;
   typename V::F acc[R][NB];
@@ -93,8 +94,8 @@ inline void gemv_block(const GemvJob& j, int64_t r, int64_t b0, int64_t vec) {
     for (int b = 0; b < NB; ++b) xv[b] = S::x(x0 + b * in + i);
 #pragma GCC unroll 16
     for (int k = 0; k < R; ++k) {
-      V::prefetch(reinterpret_cast<const char*>(w0 + k * in + i) + V::kPrefetch);
-      const typename S::W wv = S::w(w0 + k * in + i);
+      V::prefetch(reinterpret_cast<const char*>(w0 + k * step + i) + V::kPrefetch);
+      const typename S::W wv = S::w(w0 + k * step + i);
 #pragma GCC unroll 16
       for (int b = 0; b < NB; ++b) acc[k][b] = S::dot(acc[k][b], wv, xv[b]);
     }
@@ -106,18 +107,19 @@ inline void gemv_block(const GemvJob& j, int64_t r, int64_t b0, int64_t vec) {
 #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
       float s = V::reduce_add(acc[k][b]);
-      for (int64_t i = vec; i < in; ++i) s += E::value(w0[k * in + i]) * E::value(x0[b * in + i]);
-      if (bias) s += E::value(bias[r + k]);
-      y[(b0 + b) * j.out + r + k] = E::result(s);
+      for (int64_t i = vec; i < in; ++i) s += E::value(w0[k * step + i]) * E::value(x0[b * in + i]);
+      if (bias) s += E::value(bias[r + k * rs]);
+      y[(b0 + b) * j.out + r + k * rs] = E::result(s);
     }
 }
 
-// The int8 form: exact int32 sums of Wq times the input bytes (V's int8 step), the input
-// offset times row_sum taken off, then y = bf16(float(sum) * scale[r] * sx[b] + b[r]), the
-// same expression as gemv_int8_reference. The next block's rows are prefetched. [O(R NB in)]
+// The int8 form over the same rows: exact int32 sums of Wq times the input bytes (V's int8
+// step), the input offset times row_sum taken off, then y = bf16(float(sum) * scale[r] *
+// sx[b] + b[r]), the same expression as gemv_int8_reference. Each row is prefetched
+// V::kPrefetch bytes ahead, as above. [O(R NB in)]
 template <class V, int R, int NB>
-inline void int8_block(const Int8Job& j, int64_t r, int64_t b0, int64_t vec) {
-  const int64_t in = j.in;
+inline void int8_block(const Int8Job& j, int64_t r, int64_t rs, int64_t b0, int64_t vec) {
+  const int64_t in = j.in, step = rs * in;
   const int8_t* w0 = j.W + r * in;
   const uint8_t* x0 = j.xq + b0 * in;
   typename V::I acc[R][NB];
@@ -131,8 +133,8 @@ inline void int8_block(const Int8Job& j, int64_t r, int64_t b0, int64_t vec) {
     for (int b = 0; b < NB; ++b) xv[b] = V::int8_x(x0 + b * in + i);
 #pragma GCC unroll 16
     for (int k = 0; k < R; ++k) {
-      V::prefetch(w0 + (k + R) * in + i);
-      const typename V::IW wv = V::int8_w(w0 + k * in + i);
+      V::prefetch(w0 + k * step + i + V::kPrefetch);
+      const typename V::IW wv = V::int8_w(w0 + k * step + i);
 #pragma GCC unroll 16
       for (int b = 0; b < NB; ++b) acc[k][b] = V::int8_dot(acc[k][b], wv, xv[b]);
     }
@@ -141,12 +143,13 @@ inline void int8_block(const Int8Job& j, int64_t r, int64_t b0, int64_t vec) {
   for (int k = 0; k < R; ++k)
 #pragma GCC unroll 16
     for (int b = 0; b < NB; ++b) {
+      const int64_t row = r + k * rs;
       int32_t s = V::reduce_i(acc[k][b]);
-      for (int64_t i = vec; i < in; ++i) s += int32_t(w0[k * in + i]) * V::x_value(x0[b * in + i]);
-      float f = float(s - V::kXOffset * j.row_sum[r + k]) * j.scale[r + k];
+      for (int64_t i = vec; i < in; ++i) s += int32_t(w0[k * step + i]) * V::x_value(x0[b * in + i]);
+      float f = float(s - V::kXOffset * j.row_sum[row]) * j.scale[row];
       f *= j.sx[b0 + b];
-      if (j.b) f += bf16_to_float(j.b[r + k]);
-      j.y[(b0 + b) * j.out + r + k] = float_to_bf16(f);
+      if (j.b) f += bf16_to_float(j.b[row]);
+      j.y[(b0 + b) * j.out + row] = float_to_bf16(f);
     }
 }
 
@@ -155,38 +158,47 @@ template <class V, class E>
 struct GemvBlocks {
   using Job = GemvJob;
   template <int R, int NB>
-  static void run(const Job& j, int64_t r, int64_t b0, int64_t vec) {
-    gemv_block<V, E, R, NB>(j, r, b0, vec);
+  static void run(const Job& j, int64_t r, int64_t rs, int64_t b0, int64_t vec) {
+    gemv_block<V, E, R, NB>(j, r, rs, b0, vec);
   }
 };
 template <class V>
 struct Int8Blocks {
   using Job = Int8Job;
   template <int R, int NB>
-  static void run(const Job& j, int64_t r, int64_t b0, int64_t vec) {
-    int8_block<V, R, NB>(j, r, b0, vec);
+  static void run(const Job& j, int64_t r, int64_t rs, int64_t b0, int64_t vec) {
+    int8_block<V, R, NB>(j, r, rs, b0, vec);
   }
 };
 
-// Rows [r, end) against inputs [b0, b0 + NB): blocks of A = V::row_block(NB) rows, then of
-// A / 2, then single rows. [O((end - r) NB in)]
+// Rows [r, end) against inputs [b0, b0 + NB). The first A * s rows (A = V::row_block(NB),
+// s = (end - r) / A) are A streams of s consecutive rows each, read side by side: block t
+// holds rows r + t, r + t + s, ..., so every stream runs on through whole rows in memory
+// order, which the hardware prefetchers follow (short rows read in blocks of adjacent rows
+// make short streams that restart every block: 65% of the plain read for 2 KB rows on an AVX2
+// Zen 3, against 87% for 8 KB rows). The rest: blocks of A / 2 adjacent rows, then single
+// rows. [O((end - r) NB in)]
 template <class V, class K, int NB>
 void rows_group(const typename K::Job& j, int64_t r, int64_t end, int64_t b0, int64_t vec) {
   constexpr int A = V::row_block(NB), H = A / 2 > 1 ? A / 2 : 1;
-  for (; r + A <= end; r += A) K::template run<A, NB>(j, r, b0, vec);
+  const int64_t s = (end - r) / A;
+  for (int64_t t = 0; t < s; ++t) K::template run<A, NB>(j, r + t, s, b0, vec);
+  r += A * s;
   if constexpr (H < A && H > 1)
-    for (; r + H <= end; r += H) K::template run<H, NB>(j, r, b0, vec);
-  for (; r < end; ++r) K::template run<1, NB>(j, r, b0, vec);
+    for (; r + H <= end; r += H) K::template run<H, NB>(j, r, 1, b0, vec);
+  for (; r < end; ++r) K::template run<1, NB>(j, r, 1, b0, vec);
 }
 
 // The one row loop of the GEMV kernels: rows [begin, end) in blocks of `block` rows, each
 // block over the inputs in ceil(n / kMaxGroup) groups as even as possible. A block is read
-// from memory once and stays in cache for the groups after the first. [O((end - begin) n in)]
+// from memory once and stays in cache for the groups after the first; with one group, the
+// whole range is one block (the longest streams, rows_group). [O((end - begin) n in)]
 template <class V, class K>
 void rows_in_input_groups(const typename K::Job& j, int64_t begin, int64_t end, int64_t block, int64_t vec) {
   constexpr int G = V::kMaxGroup;
   static_assert(G >= 1 && G <= 5);
   const int64_t groups = (j.n + G - 1) / G, size = (j.n + groups - 1) / groups;
+  if (groups == 1) block = end - begin;
   for (int64_t r = begin; r < end; r += block) {
     const int64_t e = min64(end, r + block);
     for (int64_t b0 = 0; b0 < j.n; b0 += size) {

@@ -14,8 +14,44 @@
 #include "treemesh/error.hpp"
 #include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/kernels/gemv.hpp"
+#include "treemesh/kernels/isa.hpp"
 
 namespace treemesh {
+
+// ---- bf16 products on CPUs without native bf16 ----------------------------------------
+
+namespace {
+Bf16Matmul g_bf16_matmul = Bf16Matmul::automatic;
+
+// Both operands bf16 on the CPU, no autograd (training's autocast keeps LibTorch's own
+// casts), and the CPU's bf16 GEMM is the slow one. [O(1)]
+bool widen_applies(const torch::Tensor& a, const torch::Tensor& b) {
+  return a.scalar_type() == torch::kBFloat16 && b.scalar_type() == torch::kBFloat16 && a.device().is_cpu() &&
+         !torch::GradMode::is_enabled() && bf16_matmul_widened();
+}
+}  // namespace
+
+void set_bf16_matmul(Bf16Matmul mode) { g_bf16_matmul = mode; }
+
+bool bf16_matmul_widened() {
+  if (g_bf16_matmul != Bf16Matmul::automatic) return g_bf16_matmul == Bf16Matmul::widened;
+  static const bool slow = !cpu_has_avx512_bf16();  // LibTorch's bf16 GEMM: 1-4 GFLOP/s on AVX2
+  return slow;
+}
+
+torch::Tensor linear_forward(torch::nn::Linear& lin, const torch::Tensor& x) {
+  const auto& W = lin->weight;
+  if (!widen_applies(x, W)) return lin->forward(x);
+  const bool has_bias = lin->bias.defined() && lin->bias.numel() > 0;
+  // one layer's weights widened at a time: a transient fp32 copy, never the whole model
+  return torch::linear(x.to(torch::kFloat), W.to(torch::kFloat), has_bias ? lin->bias.to(torch::kFloat) : torch::Tensor())
+      .to(x.scalar_type());
+}
+
+torch::Tensor matmul_bf16(const torch::Tensor& a, const torch::Tensor& b) {
+  if (!widen_applies(a, b)) return torch::matmul(a, b);
+  return torch::matmul(a.to(torch::kFloat), b.to(torch::kFloat)).to(torch::kBFloat16);
+}
 
 // ---- small pieces -------------------------------------------------------------------
 
@@ -47,7 +83,7 @@ torch::Tensor PointEmbedImpl::features(const torch::Tensor& xyz) {
 
 torch::Tensor PointEmbedImpl::forward(const torch::Tensor& xyz) {
   auto feats = features(xyz);
-  return mlp->forward(feats.to(mlp->weight.scalar_type()));
+  return linear_forward(mlp, feats.to(mlp->weight.scalar_type()));
 }
 
 CrossAttentionFnImpl::CrossAttentionFnImpl(int64_t d) : dim(d) {
@@ -69,11 +105,11 @@ static torch::Tensor layer_norm_fp32(torch::nn::LayerNorm& ln, const torch::Tens
 }
 
 torch::Tensor CrossAttentionFnImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
-  auto q = to_q->forward(queries);  // [B, M, C]
-  auto kv = to_kv->forward(context).chunk(2, -1);
-  auto scores = torch::matmul(q, kv[0].transpose(-1, -2)).to(torch::kFloat) * (1.0 / std::sqrt(double(dim)));
+  auto q = linear_forward(to_q, queries);  // [B, M, C]
+  auto kv = linear_forward(to_kv, context).chunk(2, -1);
+  auto scores = matmul_bf16(q, kv[0].transpose(-1, -2)).to(torch::kFloat) * (1.0 / std::sqrt(double(dim)));
   auto attn = torch::softmax(scores, -1).to(q.scalar_type());  // [B, M, N]
-  return to_out->forward(torch::matmul(attn, kv[1]));
+  return linear_forward(to_out, matmul_bf16(attn, kv[1]));
 }
 
 torch::Tensor CrossAttentionBlockImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
@@ -98,7 +134,9 @@ static torch::Tensor glu_gelu(const torch::Tensor& projected) {
   return parts[0] * torch::gelu(parts[1].contiguous());
 }
 
-torch::Tensor GegluNetImpl::forward(const torch::Tensor& x) { return out->forward(glu_gelu(in->forward(x))); }
+torch::Tensor GegluNetImpl::forward(const torch::Tensor& x) {
+  return linear_forward(out, glu_gelu(linear_forward(in, x)));
+}
 
 torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) { return fn->forward(layer_norm_fp32(norm, x)); }
 
@@ -107,7 +145,7 @@ ToLatentImpl::ToLatentImpl(int64_t dim, int64_t latent_dim) {
   proj = register_module("1", torch::nn::Linear(dim, latent_dim));
 }
 
-torch::Tensor ToLatentImpl::forward(const torch::Tensor& x) { return proj->forward(layer_norm_fp32(norm, x)); }
+torch::Tensor ToLatentImpl::forward(const torch::Tensor& x) { return linear_forward(proj, layer_norm_fp32(norm, x)); }
 
 CloudEncoderImpl::CloudEncoderImpl(const ModelConfig& c) {
   point_embed = register_module("point_embed", PointEmbed(c.point_width));
@@ -274,9 +312,9 @@ torch::Tensor SelfAttentionImpl::forward_split(const torch::Tensor& x, int64_t P
   auto k = split_heads(qkv[1], heads), v = split_heads(qkv[2], heads);
   auto attend = [](const torch::Tensor& q_rows, const torch::Tensor& keys, const torch::Tensor& values,
                    const torch::Tensor& bias) {
-    auto scores = torch::matmul(q_rows, keys.transpose(-1, -2)).to(torch::kFloat);
+    auto scores = matmul_bf16(q_rows, keys.transpose(-1, -2)).to(torch::kFloat);
     if (bias.defined()) scores.add_(bias);  // 5x faster than a broadcast masked_fill_
-    return torch::matmul(torch::softmax(scores, -1).to(values.scalar_type()), values);
+    return matmul_bf16(torch::softmax(scores, -1).to(values.scalar_type()), values);
   };
   auto kp = k.narrow(2, 0, P), vp = v.narrow(2, 0, P);
   auto out_prefix = attend(q.narrow(2, 0, P), kp, vp, {});
@@ -311,7 +349,8 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Te
   }
   if (T == 1 && g_fast_gemv && x.device().is_cpu() && gemv_available_fp32())  // straight over the cache rows
     return decode_linear(to_out, attend_cached_rows(cache, at.layer, qkv[0], seq, lens).to(x.scalar_type()));
-  if (T > 1 && B == 1 && g_fast_prefix && x.device().is_cpu() && K.scalar_type() == torch::kBFloat16)
+  if (T > 1 && B == 1 && g_fast_prefix && x.device().is_cpu() && K.scalar_type() == torch::kBFloat16 &&
+      !bf16_matmul_widened())
     return decode_linear(to_out, merge_heads(attend_rows_bf16(q, sequence_rows(cache, K, 0, lens[0]),
                                                               sequence_rows(cache, V, 0, lens[0]), blocked, scale)));
   std::vector<torch::Tensor> out;  // one sequence at a time over its own slots
@@ -359,7 +398,7 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
   bool fast = true;
   for (auto* l : lins) fast = fast && fast_gemv_applies(*l, x);
   if (!fast) {
-    for (auto* l : lins) out.push_back((*l)->forward(x));
+    for (auto* l : lins) out.push_back(linear_forward(*l, x));
     return out;
   }
   std::vector<const Int8Weights*> q8;
@@ -504,7 +543,7 @@ torch::Tensor TreeMeshGPTImpl::encode_points(const torch::Tensor& points) {
 }
 
 torch::Tensor TreeMeshGPTImpl::prefix_from_latents(const torch::Tensor& latents) {
-  return pc_adapter->forward(latents.to(pc_adapter->weight.scalar_type()));
+  return linear_forward(pc_adapter, latents.to(pc_adapter->weight.scalar_type()));
 }
 
 torch::Tensor dequantize_tensor(const torch::Tensor& q, int bits) {
@@ -539,10 +578,11 @@ torch::Tensor TreeMeshGPTImpl::embed_inputs(const torch::Tensor& kind, const tor
   return emb.to(sos_emb.scalar_type());
 }
 
-// Linear / ReLU / Linear / ReLU / Linear; one position goes through the decode GEMVs
-// (LibTorch's batch-1 bf16 linear is several times slower), a batch through forward().
+// Linear / ReLU / Linear / ReLU / Linear; a few positions go through the decode GEMVs
+// (LibTorch's batch-1 bf16 linear is several times slower), more through LibTorch's GEMM
+// (widened where bf16 is slow), training through forward().
 static torch::Tensor run_head(torch::nn::Sequential& head, const torch::Tensor& x) {
-  if (torch::GradMode::is_enabled() || x.numel() > kDecodeBatchRows * x.size(-1)) return head->forward(x);
+  if (torch::GradMode::is_enabled()) return head->forward(x);
   auto h = x.contiguous();
   for (auto& m : head->children()) {
     if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)) {

@@ -132,7 +132,8 @@ TEST(ModelGemv, ScalarReferenceIsTheMatrixVectorProduct) {
 }
 
 // decode_linear on the kernels: bf16 out for bf16 in, the reference's numbers; with the
-// kernels switched off it is exactly Linear::forward.
+// kernels switched off it is exactly linear_forward: Linear::forward, or its fp32 form over
+// widened bf16 weights where LibTorch's bf16 GEMM is slow.
 TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
   if (!gemv_available_bf16()) GTEST_SKIP() << "no vector kernel on the active ISA (" << gemv_kernel_name() << ")";
   torch::NoGradGuard ng;
@@ -153,7 +154,10 @@ TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
       const double tol = dtype == torch::kBFloat16 ? 1.0 / 128 * scale : 1e-5 * (1 + scale);
       EXPECT_LE((got.to(torch::kFloat) - want.to(torch::kFloat)).abs().max().item<double>(), tol) << in << "x" << out;
       test::FastGemvScope off(false);
-      EXPECT_TRUE(torch::equal(decode_linear(lin, x), lin->forward(x))) << "fallback " << in << "x" << out;
+      EXPECT_TRUE(torch::equal(decode_linear(lin, x), linear_forward(lin, x))) << "fallback " << in << "x" << out;
+      set_bf16_matmul(Bf16Matmul::native);
+      EXPECT_TRUE(torch::equal(decode_linear(lin, x), lin->forward(x))) << "native fallback " << in << "x" << out;
+      set_bf16_matmul(Bf16Matmul::automatic);
     }
   }
 }

@@ -118,6 +118,7 @@ TEST(ModelKvCache, FastBf16PrefillCostsLessThanBf16Weights) {
     set_fast_prefix(true);
     return torch::cat(h, 1);
   };
+  set_bf16_matmul(Bf16Matmul::native);  // the blocked bf16 path runs only with LibTorch's bf16 GEMM
   auto exact = outputs(*m32, true);  // an fp32 cache: the prefill's fp32 path either way
   auto bf16_slow = outputs(*m16, false), bf16_fast = outputs(*m16, true);
   const double dtype_cost = (bf16_slow - exact).abs().mean().item<double>();
@@ -133,6 +134,57 @@ TEST(ModelKvCache, FastBf16PrefillCostsLessThanBf16Weights) {
   auto at_once = m16->decoder->step(c, inputs.to(torch::kBFloat16), P).to(torch::kFloat);
   EXPECT_LT((at_once - bf16_fast).abs().mean().item<double>(), dtype_cost);
   EXPECT_TRUE(at_once.isfinite().all().item<bool>());
+  set_bf16_matmul(Bf16Matmul::automatic);
+}
+
+// Where LibTorch's bf16 GEMM is slow (no AVX512-BF16), a bf16 model's many-row products run
+// in fp32 over weights widened one layer at a time, each result rounded to bf16 once. That is
+// at least as close to the fp32 model as LibTorch's bf16 GEMM (which, on a CPU without native
+// bf16, may round more often), and still a bf16 model: the point encoder's latents and the
+// decoder's outputs after the prefill are nearer the fp32 model's than the bf16 GEMM's are,
+// yet not equal to them.
+TEST(ModelKvCache, WidenedBf16ProductsAreAtLeastAsExactAsTheBf16Gemm) {
+  init_torch_threads();
+  torch::manual_seed(7);
+  auto cfg = model_preset("tiny");
+  cfg.latent_queries = 64;
+  TreeMeshGPT m32(cfg), m16(cfg);
+  m32->eval(), m16->eval();
+  torch::NoGradGuard ng;
+  for (auto& [k, v] : model_state(*m16)) v.copy_(m32->named_parameters(true).contains(k) ? m32->named_parameters(true)[k] : m32->named_buffers(true)[k]);
+  m16->to_dtype(torch::kBFloat16);
+  auto points = torch::rand({1, cfg.input_points, 3}) - 0.5;
+  const int64_t N = 12;
+  auto inputs = torch::randn({1, N, cfg.width});
+  set_fast_prefix(false);  // the same attention path for every run: only the products differ
+  auto outputs = [&](TreeMeshGPTImpl& m, Bf16Matmul mode) {
+    set_bf16_matmul(mode);
+    const auto dt = m.dtype_probe().scalar_type();
+    auto latents = m.encode_points(points);
+    auto prefix = m.prefix_from_latents(latents);
+    KVCache c;
+    c.allocate(cfg.depth, cfg.heads, cfg.head_dim, prefix.size(1) + N, torch::TensorOptions().dtype(dt));
+    m.decoder->prefill(c, prefix);
+    std::vector<torch::Tensor> h{latents.to(torch::kFloat).flatten().unsqueeze(0)};
+    for (int64_t s = 0; s < N; ++s)
+      h.push_back(m.decoder->step(c, inputs.narrow(1, s, 1).to(dt), prefix.size(1) + s).to(torch::kFloat).flatten().unsqueeze(0));
+    return torch::cat(h, 1);
+  };
+  auto exact = outputs(*m32, Bf16Matmul::native);
+  auto native = outputs(*m16, Bf16Matmul::native);
+  auto widened = outputs(*m16, Bf16Matmul::widened);
+  EXPECT_TRUE(bf16_matmul_widened());
+  set_bf16_matmul(Bf16Matmul::automatic);
+  set_fast_prefix(true);
+  const double native_cost = (native - exact).abs().mean().item<double>();
+  const double widened_cost = (widened - exact).abs().mean().item<double>();
+  const double scale = exact.abs().mean().item<double>();
+  EXPECT_GT(widened_cost, 1e-4 * scale) << "bf16 weights, yet the fp32 model's outputs";
+  EXPECT_LE(widened_cost, 1.25 * native_cost) << "mean |widened - fp32 model| " << widened_cost
+                                              << ", mean |bf16 GEMM - fp32 model| " << native_cost;
+  EXPECT_LT(widened_cost, 0.05 * scale) << "mean |widened - fp32 model| " << widened_cost << " against outputs of "
+                                        << scale;
+  EXPECT_TRUE(widened.isfinite().all().item<bool>());
 }
 
 TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {

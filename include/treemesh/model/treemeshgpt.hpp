@@ -312,6 +312,21 @@ bool fast_gemv_enabled();
 // fp32 softmax (on by default); off: the fp32 path, which bench decode compares against.
 void set_fast_prefix(bool on);
 
+// Many-row products of a bf16 model on the CPU (the point encoder, the prefill, scoring): on a
+// CPU without AVX512-BF16, LibTorch's bf16 GEMM runs at 1-4 GFLOP/s against 100+ in fp32, so
+// each product widens its operands to fp32 (one layer's weights at a time: the model stays
+// bf16 in memory) and rounds the result back to bf16, as a bf16 GEMM does. `automatic` (the
+// default) widens exactly when the CPU lacks AVX512-BF16; tests force either way. Training
+// (autograd on) is never widened: `train --precision auto` chooses there.
+enum class Bf16Matmul { automatic, native, widened };
+void set_bf16_matmul(Bf16Matmul mode);
+// True when bf16 products are widened now. [O(1)]
+bool bf16_matmul_widened();
+// lin(x), widened as above when x and the weight are bf16, else lin->forward(x). [O(rows * in * out)]
+torch::Tensor linear_forward(torch::nn::Linear& lin, const torch::Tensor& x);
+// matmul(a, b), widened as above when both are bf16. [O(product)]
+torch::Tensor matmul_bf16(const torch::Tensor& a, const torch::Tensor& b);
+
 // Int8 decoding (`--dtype int8`): every linear a decode step runs (the decoder's, the input
 // embedding's, the heads') gets int8 weights with one scale per output row (gemv.hpp); the
 // bf16 weights are replaced by their dequantized values, so the prefill and scoring run the
