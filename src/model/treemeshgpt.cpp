@@ -202,6 +202,21 @@ void split_rows(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) 
 void split_heads_evenly(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
   split_rows_parallel(rows, at::get_num_threads(), 1, ctx, body);
 }
+void run_on_this_thread(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) { body(ctx, 0, rows); }
+
+// A kernel call that reads fewer bytes than this runs on the calling thread alone: under the
+// passive wait policy each parallel region wakes sleeping threads, which costs more than
+// splitting a small read saves. 2 MiB by default (TREEMESH_PARALLEL_MIN_KB changes it): on a
+// 2-core AMD EPYC the bundled model decodes the nut at 830-870 tokens/s with it, 600 without
+// (its matrices are all below 2 MiB), and paper-7bit, whose matrices are 2 MiB and more, is
+// unchanged. The bits are the same either way (the kernels' row split never changes them).
+const int64_t g_parallel_min_bytes = [] {
+  const char* env = std::getenv("TREEMESH_PARALLEL_MIN_KB");
+  return env && *env ? std::max<int64_t>(0, std::atoll(env)) * 1024 : int64_t{2048} * 1024;
+}();
+RowSplitter splitter_for(int64_t bytes, RowSplitter parallel) {
+  return bytes < g_parallel_min_bytes ? run_on_this_thread : parallel;
+}
 
 // The fast path applies: CPU, a vector kernel for the dtype on the active ISA, contiguous, no autograd, at most
 // kDecodeBatchRows rows (more go to LibTorch's GEMM).
@@ -237,7 +252,7 @@ torch::Tensor attend_cached_rows(const KVCache& cache, size_t layer, const torch
                         cache.shared_prefix, cache.tail_stride()};
   attend_cached(src, seq.data(), lens.data(), B, qf.data_ptr<float>(), out.data_ptr<float>(),
                 scratch.data_ptr<float>(), heads, stride, width, float(1.0 / std::sqrt(double(width))),
-                split_heads_evenly);
+                splitter_for(2 * B * heads * stride * width * int64_t(K.element_size()), split_heads_evenly));
   return out;
 }
 
@@ -414,13 +429,17 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
       parts.push_back({q8[i]->Wq.data_ptr<int8_t>(), q8[i]->scale.data_ptr<float>(), q8[i]->row_sum.data_ptr<int32_t>(),
                        has_bias ? lin->bias.data_ptr() : nullptr, out.back().data_ptr(), lin->weight.size(0)});
     }
+    int64_t bytes = 0;
+    for (auto* q : q8) bytes += q->Wq.numel();
     gemv_int8_parts(parts.data(), int(parts.size()), reinterpret_cast<const uint16_t*>(x.data_ptr()), x.size(-1),
-                    split_rows, x.numel() / x.size(-1));
+                    splitter_for(bytes, split_rows), x.numel() / x.size(-1));
     return out;
   }
   std::vector<GemvPart> parts;
+  int64_t bytes = 0;
   for (auto* l : lins) {
     const auto& W = (*l)->weight;
+    bytes += W.numel() * int64_t(W.element_size());
     const bool has_bias = (*l)->bias.defined() && (*l)->bias.numel() > 0;
     auto shape = x.sizes().vec();
     shape.back() = W.size(0);
@@ -428,7 +447,7 @@ std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linea
     parts.push_back({W.data_ptr(), has_bias ? (*l)->bias.data_ptr() : nullptr, out.back().data_ptr(), W.size(0)});
   }
   gemv_parts(parts.data(), int(parts.size()), x.data_ptr(), x.size(-1), x.scalar_type() == torch::kBFloat16,
-             split_rows, x.numel() / x.size(-1));
+             splitter_for(bytes, split_rows), x.numel() / x.size(-1));
   return out;
 }
 
