@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "treemesh/model/device.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/mesh/orient.hpp"

@@ -12,6 +12,7 @@
 #include "model_cli_util.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/kernels/gemv.hpp"
+#include "treemesh/model/device.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh::cli {
@@ -62,7 +63,7 @@ void measure_bandwidth(torch::Device dev, Bandwidth& bw) {
 // The GEMV kernel alone streaming a 512 MiB bf16 matrix (1024 inputs per row, the paper
 // model's width) with the run's threads, n inputs at once: weight bytes / s, best of 4. The
 // CPU only (LibTorch does the products elsewhere). [O(size)]
-double measure_gemv(int64_t n) {
+double measure_gemv(const DecodeState& state, int64_t n) {
   if (!gemv_available_bf16()) return 0;
   const int64_t in = 1024, out = 256 * 1024;
   auto W = torch::randn({out, in}).to(torch::kBFloat16), x = torch::randn({n, in}).to(torch::kBFloat16);
@@ -72,7 +73,7 @@ double measure_gemv(int64_t n) {
   double best = 0;
   for (int r = 0; r < 4; ++r) {
     auto t = Clock::now();
-    auto got = decode_linear(lin, x);
+    auto got = decode_linear(state, lin, x);
     best = std::max(best, double(W.numel() * 2) / seconds_since(t));
   }
   return best;
@@ -119,7 +120,6 @@ int64_t step_weight_bytes(TreeMeshGPTImpl& m) {
 int run_bench(const BenchArgs& a) {
   init_torch_threads(a.threads);
   torch::NoGradGuard ng;
-  if (a.torch_gemv) set_fast_gemv(false);
   auto dev = parse_device(a.device);
   std::vector<int64_t> starts;
   {
@@ -136,6 +136,11 @@ int run_bench(const BenchArgs& a) {
   torch::manual_seed(0);
   TreeMeshGPT m(cfg);
   m->eval();
+  DecodeOptions& opt = m->decode_state().options;
+  opt.fast_gemv = !a.torch_gemv;
+  opt.bf16_matmul = a.bf16_matmul == "native"    ? Bf16Matmul::native
+                    : a.bf16_matmul == "widened" ? Bf16Matmul::widened
+                                                 : Bf16Matmul::automatic;
   m->to_dtype(a.bf16 ? torch::kBFloat16 : torch::kFloat);
   m->to(dev);
   auto dtype = m->dtype_probe().scalar_type();
@@ -154,17 +159,14 @@ int run_bench(const BenchArgs& a) {
   const double encoder_s = seconds_since(t0);
   auto prefix = torch::randn({1, P, cfg.width}).to(dtype).to(dev);
   double prefill_fp32_attention_s = 0;
-  set_bf16_matmul(a.bf16_matmul == "native"    ? Bf16Matmul::native
-                  : a.bf16_matmul == "widened" ? Bf16Matmul::widened
-                                               : Bf16Matmul::automatic);
-  const bool widened = a.bf16 && dev.is_cpu() && bf16_matmul_widened();
+  const bool widened = a.bf16 && dev.is_cpu() && opt.bf16_widened();
   const bool compare_prefill = a.bf16 && dev.is_cpu() && !widened;  // widened: one attention path
   if (compare_prefill) {
-    set_fast_prefix(false);
+    opt.fast_prefix = false;
     t0 = Clock::now();
     m->decoder->prefill(cache, prefix);
     prefill_fp32_attention_s = seconds_since(t0);
-    set_fast_prefix(true);
+    opt.fast_prefix = true;
   }
   t0 = Clock::now();
   m->decoder->prefill(cache, prefix);
@@ -183,7 +185,7 @@ int run_bench(const BenchArgs& a) {
   out["dtype"] = a.bf16 ? "bf16" : "fp32";
   out["device"] = a.device;
   out["threads"] = at::get_num_threads();
-  out["gemv"] = fast_gemv_enabled() ? gemv_kernel_name() : "torch";
+  out["gemv"] = opt.fast_gemv ? gemv_kernel_name() : "torch";
   out["prefix"] = P;
   out["parameters"] = parameter_count(cfg);
   out["step_weight_bytes"] = weight_bytes;
@@ -259,9 +261,9 @@ int run_bench(const BenchArgs& a) {
     time_windows("int8");
   }
   measure_bandwidth(dev, bw);  // again: the best of before and after the windows
-  if (dev.is_cpu() && fast_gemv_enabled()) {
-    out["gemv_GBps"] = measure_gemv(1) / 1e9;
-    if (N > 1) out["gemv_batch_GBps"] = measure_gemv(N) / 1e9;
+  if (dev.is_cpu() && opt.fast_gemv) {
+    out["gemv_GBps"] = measure_gemv(m->decode_state(), 1) / 1e9;
+    if (N > 1) out["gemv_batch_GBps"] = measure_gemv(m->decode_state(), N) / 1e9;
     if (a.int8) out["gemv_int8_GBps"] = measure_gemv_int8(1) / 1e9;
     if (a.int8 && N > 1) out["gemv_int8_batch_GBps"] = measure_gemv_int8(N) / 1e9;
   }
@@ -286,7 +288,7 @@ int run_bench(const BenchArgs& a) {
     std::printf("%s\n", out.dump(2).c_str());
   } else {
     std::printf("bench decode: %s %s on %s, %d threads, %s GEMV\n", a.preset.c_str(), a.bf16 ? "bf16" : "fp32",
-                a.device.c_str(), at::get_num_threads(), fast_gemv_enabled() ? gemv_kernel_name() : "torch");
+                a.device.c_str(), at::get_num_threads(), opt.fast_gemv ? gemv_kernel_name() : "torch");
     std::printf("prefix %lld: point encoder %.2f s + prefill %.2f s (%.0f GFLOP at %.0f GFLOP/s) = %.2f s", (long long)P,
                 encoder_s, prefill_s, out["prefill_gflop"].get<double>(), out["prefill_gflops_achieved"].get<double>(),
                 encoder_s + prefill_s);

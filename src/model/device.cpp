@@ -1,7 +1,10 @@
 // Devices and autocast for LibTorch 1.13 and 2.x (see device.hpp).
 #include "treemesh/model/device.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <thread>
 
 #include <ATen/autocast_mode.h>
 #include <torch/cuda.h>
@@ -38,6 +41,15 @@ torch::Device parse_device(const std::string& name) {
     if (!d.has_index()) d = torch::Device(torch::kCUDA, 0);
   }
   return d;
+}
+
+void init_torch_threads(int threads) {
+  int n = threads;
+  if (n <= 0) {
+    const char* env = std::getenv("TREEMESH_THREADS");
+    n = env && *env ? std::atoi(env) : int(std::thread::hardware_concurrency());
+  }
+  at::set_num_threads(std::max(1, n));
 }
 
 std::string describe_device(const torch::Device& d) {

@@ -77,7 +77,7 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
       src.read(*scale, s.data_ptr(), size_t(s.numel()) * sizeof(float));
       dequantize_rows_int8(Wq.data_ptr<int8_t>(), s.data_ptr<float>(), p.size(0), p.size(1), DType::BFloat16,
                            p.data_ptr());
-      use_int8_decode_weights(p, Wq, s);
+      out.model->decode_state().use_int8(p, Wq, s);
       ++out.int8_tensors;
       continue;
     }

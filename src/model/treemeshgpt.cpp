@@ -4,54 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <mutex>
-#include <shared_mutex>
-#include <unordered_map>
-#include <cstdlib>
-#include <thread>
 #include <limits>
 
-#include "treemesh/error.hpp"
 #include "treemesh/ckpt/int8_weights.hpp"
+#include "treemesh/error.hpp"
 #include "treemesh/kernels/gemv.hpp"
-#include "treemesh/kernels/isa.hpp"
 
 namespace treemesh {
-
-// ---- bf16 products on CPUs without native bf16 ----------------------------------------
-
-namespace {
-Bf16Matmul g_bf16_matmul = Bf16Matmul::automatic;
-
-// Both operands bf16 on the CPU, no autograd (training's autocast keeps LibTorch's own
-// casts), and the CPU's bf16 GEMM is the slow one. [O(1)]
-bool widen_applies(const torch::Tensor& a, const torch::Tensor& b) {
-  return a.scalar_type() == torch::kBFloat16 && b.scalar_type() == torch::kBFloat16 && a.device().is_cpu() &&
-         !torch::GradMode::is_enabled() && bf16_matmul_widened();
-}
-}  // namespace
-
-void set_bf16_matmul(Bf16Matmul mode) { g_bf16_matmul = mode; }
-
-bool bf16_matmul_widened() {
-  if (g_bf16_matmul != Bf16Matmul::automatic) return g_bf16_matmul == Bf16Matmul::widened;
-  static const bool slow = !cpu_has_avx512_bf16();  // LibTorch's bf16 GEMM: 1-4 GFLOP/s on AVX2
-  return slow;
-}
-
-torch::Tensor linear_forward(torch::nn::Linear& lin, const torch::Tensor& x) {
-  const auto& W = lin->weight;
-  if (!widen_applies(x, W)) return lin->forward(x);
-  const bool has_bias = lin->bias.defined() && lin->bias.numel() > 0;
-  // one layer's weights widened at a time: a transient fp32 copy, never the whole model
-  return torch::linear(x.to(torch::kFloat), W.to(torch::kFloat), has_bias ? lin->bias.to(torch::kFloat) : torch::Tensor())
-      .to(x.scalar_type());
-}
-
-torch::Tensor matmul_bf16(const torch::Tensor& a, const torch::Tensor& b) {
-  if (!widen_applies(a, b)) return torch::matmul(a, b);
-  return torch::matmul(a.to(torch::kFloat), b.to(torch::kFloat)).to(torch::kBFloat16);
-}
 
 // ---- small pieces -------------------------------------------------------------------
 
@@ -66,7 +25,7 @@ torch::Tensor GammaNormImpl::forward(const torch::Tensor& x) {
   return (n * (gamma.to(torch::kFloat) + 1.0)).to(x.scalar_type());
 }
 
-PointEmbedImpl::PointEmbedImpl(int64_t out_dim) {
+PointEmbedImpl::PointEmbedImpl(int64_t out_dim, DecodeStatePtr s) : state(std::move(s)) {
   std::vector<float> values = point_embed_basis();  // fixed, fp32 whatever the model's dtype
   basis = register_buffer("basis", torch::from_blob(values.data(), {3, kPointEmbedFeatures / 2}).clone());
   mlp = register_module("mlp", torch::nn::Linear(kPointEmbedFeatures + 3, out_dim));
@@ -83,19 +42,19 @@ torch::Tensor PointEmbedImpl::features(const torch::Tensor& xyz) {
 
 torch::Tensor PointEmbedImpl::forward(const torch::Tensor& xyz) {
   auto feats = features(xyz);
-  return linear_forward(mlp, feats.to(mlp->weight.scalar_type()));
+  return linear_forward(*state, mlp, feats.to(mlp->weight.scalar_type()));
 }
 
-CrossAttentionFnImpl::CrossAttentionFnImpl(int64_t d) : dim(d) {
+CrossAttentionFnImpl::CrossAttentionFnImpl(int64_t d, DecodeStatePtr s) : dim(d), state(std::move(s)) {
   to_q = register_module("to_q", torch::nn::Linear(torch::nn::LinearOptions(dim, dim).bias(false)));
   to_kv = register_module("to_kv", torch::nn::Linear(torch::nn::LinearOptions(dim, 2 * dim).bias(false)));
   to_out = register_module("to_out", torch::nn::Linear(dim, dim));
 }
 
-CrossAttentionBlockImpl::CrossAttentionBlockImpl(int64_t d) {
+CrossAttentionBlockImpl::CrossAttentionBlockImpl(int64_t d, DecodeStatePtr s) {
   norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
   norm_context = register_module("norm_context", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
-  fn = register_module("fn", CrossAttentionFn(d));
+  fn = register_module("fn", CrossAttentionFn(d, std::move(s)));
 }
 
 static torch::Tensor layer_norm_fp32(torch::nn::LayerNorm& ln, const torch::Tensor& x) {
@@ -105,25 +64,25 @@ static torch::Tensor layer_norm_fp32(torch::nn::LayerNorm& ln, const torch::Tens
 }
 
 torch::Tensor CrossAttentionFnImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
-  auto q = linear_forward(to_q, queries);  // [B, M, C]
-  auto kv = linear_forward(to_kv, context).chunk(2, -1);
-  auto scores = matmul_bf16(q, kv[0].transpose(-1, -2)).to(torch::kFloat) * (1.0 / std::sqrt(double(dim)));
+  auto q = linear_forward(*state, to_q, queries);  // [B, M, C]
+  auto kv = linear_forward(*state, to_kv, context).chunk(2, -1);
+  auto scores = matmul_bf16(*state, q, kv[0].transpose(-1, -2)).to(torch::kFloat) * (1.0 / std::sqrt(double(dim)));
   auto attn = torch::softmax(scores, -1).to(q.scalar_type());  // [B, M, N]
-  return linear_forward(to_out, matmul_bf16(attn, kv[1]));
+  return linear_forward(*state, to_out, matmul_bf16(*state, attn, kv[1]));
 }
 
 torch::Tensor CrossAttentionBlockImpl::forward(const torch::Tensor& queries, const torch::Tensor& context) {
   return fn->forward(layer_norm_fp32(norm, queries), layer_norm_fp32(norm_context, context));
 }
 
-GegluNetImpl::GegluNetImpl(int64_t dim, int64_t inner) {
+GegluNetImpl::GegluNetImpl(int64_t dim, int64_t inner, DecodeStatePtr s) : state(std::move(s)) {
   in = register_module("0", torch::nn::Linear(dim, 2 * inner));
   out = register_module("2", torch::nn::Linear(inner, dim));
 }
 
-FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim) {
+FeedForwardBlockImpl::FeedForwardBlockImpl(int64_t dim, DecodeStatePtr s) {
   norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
-  fn = register_module("fn", GegluFn(dim));
+  fn = register_module("fn", GegluFn(dim, std::move(s)));
 }
 
 // value * gelu(gate) with the first half of the projection the value (exact erf gelu). The
@@ -135,28 +94,28 @@ static torch::Tensor glu_gelu(const torch::Tensor& projected) {
 }
 
 torch::Tensor GegluNetImpl::forward(const torch::Tensor& x) {
-  return linear_forward(out, glu_gelu(linear_forward(in, x)));
+  return linear_forward(*state, out, glu_gelu(linear_forward(*state, in, x)));
 }
 
 torch::Tensor FeedForwardBlockImpl::forward(const torch::Tensor& x) { return fn->forward(layer_norm_fp32(norm, x)); }
 
-ToLatentImpl::ToLatentImpl(int64_t dim, int64_t latent_dim) {
+ToLatentImpl::ToLatentImpl(int64_t dim, int64_t latent_dim, DecodeStatePtr s) : state(std::move(s)) {
   norm = register_module("0", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
   proj = register_module("1", torch::nn::Linear(dim, latent_dim));
 }
 
-torch::Tensor ToLatentImpl::forward(const torch::Tensor& x) { return linear_forward(proj, layer_norm_fp32(norm, x)); }
+torch::Tensor ToLatentImpl::forward(const torch::Tensor& x) { return linear_forward(*state, proj, layer_norm_fp32(norm, x)); }
 
-CloudEncoderImpl::CloudEncoderImpl(const ModelConfig& c) {
-  point_embed = register_module("point_embed", PointEmbed(c.point_width));
+CloudEncoderImpl::CloudEncoderImpl(const ModelConfig& c, DecodeStatePtr s) {
+  point_embed = register_module("point_embed", PointEmbed(c.point_width, s));
   Q = register_parameter("Q", torch::randn({c.latent_queries, c.point_width}));
   auto blocks = torch::nn::ModuleList();
-  cross_attn = CrossAttentionBlock(c.point_width);
-  cross_ff = FeedForwardBlock(c.point_width);
+  cross_attn = CrossAttentionBlock(c.point_width, s);
+  cross_ff = FeedForwardBlock(c.point_width, s);
   blocks->push_back(cross_attn);
   blocks->push_back(cross_ff);
   register_module("cross_attend_blocks", blocks);
-  to_latent = register_module("to_latent", ToLatent(c.point_width, c.latent_dim));
+  to_latent = register_module("to_latent", ToLatent(c.point_width, c.latent_dim, std::move(s)));
 }
 
 torch::Tensor CloudEncoderImpl::forward(const torch::Tensor& points) {
@@ -167,7 +126,8 @@ torch::Tensor CloudEncoderImpl::forward(const torch::Tensor& points) {
   return to_latent->forward(x);
 }
 
-SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd) : heads(h), head_dim(hd) {
+SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd, DecodeStatePtr s)
+    : heads(h), head_dim(hd), state(std::move(s)) {
   auto lin = [](int64_t i, int64_t o) { return torch::nn::Linear(torch::nn::LinearOptions(i, o).bias(false)); };
   to_q = register_module("to_q", lin(dim, h * hd));
   to_k = register_module("to_k", lin(dim, h * hd));
@@ -176,60 +136,6 @@ SelfAttentionImpl::SelfAttentionImpl(int64_t dim, int64_t h, int64_t hd) : heads
 }
 
 namespace {
-bool g_fast_gemv = std::getenv("TREEMESH_TORCH_GEMV") == nullptr;
-bool g_fast_prefix = true;
-
-// Int8 copies of the decode linears' weights (quantize_for_decoding), looked up by the
-// weight tensor. The weak reference keeps a freed weight's address from being reused while
-// its entry exists, so an entry can never apply to another model's tensor. [O(1) lookups]
-struct Int8Weights {
-  c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl> weight;
-  torch::Tensor Wq, scale, row_sum;  // int8 [out, in], float [out], int32 [out]
-};
-std::shared_mutex g_int8_mutex;
-std::unordered_map<const c10::TensorImpl*, Int8Weights> g_int8;
-
-const Int8Weights* int8_weights_of(const torch::Tensor& W) {
-  std::shared_lock lock(g_int8_mutex);
-  auto it = g_int8.find(W.unsafeGetTensorImpl());
-  return it != g_int8.end() && !it->second.weight.expired() ? &it->second : nullptr;
-}
-
-// GEMV rows in units of 8 (the kernel's row block); attention in whole heads.
-void split_rows(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  split_rows_parallel(rows, at::get_num_threads(), 8, ctx, body);
-}
-void split_heads_evenly(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) {
-  split_rows_parallel(rows, at::get_num_threads(), 1, ctx, body);
-}
-void run_on_this_thread(int64_t rows, void* ctx, void (*body)(void*, int64_t, int64_t)) { body(ctx, 0, rows); }
-
-// A kernel call that reads fewer bytes than this runs on the calling thread alone: under the
-// passive wait policy each parallel region wakes sleeping threads, which costs more than
-// splitting a small read saves. 2 MiB by default (TREEMESH_PARALLEL_MIN_KB changes it): on a
-// 2-core AMD EPYC the bundled model decodes the nut at 830-870 tokens/s with it, 600 without
-// (its matrices are all below 2 MiB), and paper-7bit, whose matrices are 2 MiB and more, is
-// unchanged. The bits are the same either way (the kernels' row split never changes them).
-const int64_t g_parallel_min_bytes = [] {
-  const char* env = std::getenv("TREEMESH_PARALLEL_MIN_KB");
-  return env && *env ? std::max<int64_t>(0, std::atoll(env)) * 1024 : int64_t{2048} * 1024;
-}();
-RowSplitter splitter_for(int64_t bytes, RowSplitter parallel) {
-  return bytes < g_parallel_min_bytes ? run_on_this_thread : parallel;
-}
-
-// The fast path applies: CPU, a vector kernel for the dtype on the active ISA, contiguous, no autograd, at most
-// kDecodeBatchRows rows (more go to LibTorch's GEMM).
-bool fast_gemv_applies(const torch::nn::Linear& lin, const torch::Tensor& x) {
-  const auto& W = lin->weight;
-  if (!g_fast_gemv || !x.device().is_cpu() || x.dim() == 0 || x.size(-1) != W.size(1) || x.numel() == 0 ||
-      x.numel() / W.size(1) > kDecodeBatchRows || !W.is_contiguous() || !x.is_contiguous() ||
-      x.scalar_type() != W.scalar_type() || torch::GradMode::is_enabled())
-    return false;
-  return (W.scalar_type() == torch::kBFloat16 && gemv_available_bf16()) ||
-         (W.scalar_type() == torch::kFloat && gemv_available_fp32());
-}
-
 // [B, T, H*h] -> [B, H, T, h]
 torch::Tensor split_heads(const torch::Tensor& t, int64_t heads) {
   return t.view({t.size(0), t.size(1), heads, -1}).transpose(1, 2);
@@ -240,7 +146,7 @@ torch::Tensor merge_heads(const torch::Tensor& t) { return t.transpose(1, 2).res
 // One query per sequence over its cache slots of a layer with the single-query kernels: q
 // [B, 1, H*h], batch row b = cache sequence seq[b] over slots [0, lens[b]) -> [B, 1, H*h]
 // fp32. [O(H h sum(lens))]
-torch::Tensor attend_cached_rows(const KVCache& cache, size_t layer, const torch::Tensor& q,
+torch::Tensor attend_cached_rows(const DecodeState& s, const KVCache& cache, size_t layer, const torch::Tensor& q,
                                  const std::vector<int64_t>& seq, const std::vector<int64_t>& lens) {
   const torch::Tensor &K = cache.k[layer], &V = cache.v[layer];
   const int64_t heads = K.size(1), width = K.size(3), B = q.size(0);
@@ -252,7 +158,7 @@ torch::Tensor attend_cached_rows(const KVCache& cache, size_t layer, const torch
                         cache.shared_prefix, cache.tail_stride()};
   attend_cached(src, seq.data(), lens.data(), B, qf.data_ptr<float>(), out.data_ptr<float>(),
                 scratch.data_ptr<float>(), heads, stride, width, float(1.0 / std::sqrt(double(width))),
-                splitter_for(2 * B * heads * stride * width * int64_t(K.element_size()), split_heads_evenly));
+                kernel_splitter(s, 2 * B * heads * stride * width * int64_t(K.element_size()), 1));
   return out;
 }
 
@@ -295,8 +201,8 @@ torch::Tensor attend_over(const torch::Tensor& q, const torch::Tensor& keys, con
 // through OpenBLAS at a fraction of the bf16 rate), the softmax in fp32 in one pass
 // (softmax_rows_bf16); a block's scores stay in cache. q [1, H, T, h], keys/values [1, H, len, h], blocked [T, len] or undefined.
 // -> [1, H, T, h] bf16. [O(H T len h)]
-torch::Tensor attend_rows_bf16(const torch::Tensor& q, const torch::Tensor& keys, const torch::Tensor& values,
-                               const torch::Tensor& blocked, double scale) {
+torch::Tensor attend_rows_bf16(const DecodeState& s, const torch::Tensor& q, const torch::Tensor& keys,
+                               const torch::Tensor& values, const torch::Tensor& blocked, double scale) {
   constexpr int64_t kRows = 256;
   const int64_t H = q.size(1), T = q.size(2);
   auto out = torch::empty_like(q);
@@ -308,7 +214,7 @@ torch::Tensor attend_rows_bf16(const torch::Tensor& q, const torch::Tensor& keys
       auto scores = torch::mm(qs[0][hh].narrow(0, r, n), kt).contiguous();  // [n, len] bf16
       if (blocked.defined()) scores.masked_fill_(blocked.narrow(0, r, n), -std::numeric_limits<float>::infinity());
       auto* p = reinterpret_cast<uint16_t*>(scores.data_ptr());
-      softmax_rows_bf16(p, p, n, scores.size(1), split_heads_evenly);
+      softmax_rows_bf16(p, p, n, scores.size(1), kernel_splitter(s, 2 * n * scores.size(1), 1));
       out[0][hh].narrow(0, r, n).copy_(torch::mm(scores, v));
     }
   }
@@ -322,23 +228,24 @@ torch::Tensor attend_rows_bf16(const torch::Tensor& q, const torch::Tensor& keys
 // fp32 operands back anyway), the softmax in fp32 as in generation.
 torch::Tensor SelfAttentionImpl::forward_split(const torch::Tensor& x, int64_t P, const torch::Tensor& seq_bias) {
   const int64_t T = x.size(1);
-  auto qkv = decode_linears({&to_q, &to_k, &to_v}, x);
+  auto qkv = decode_linears(*state, {&to_q, &to_k, &to_v}, x);
   auto q = split_heads(qkv[0] * (1.0 / std::sqrt(double(head_dim))), heads);  // [B, H, T, h]
   auto k = split_heads(qkv[1], heads), v = split_heads(qkv[2], heads);
-  auto attend = [](const torch::Tensor& q_rows, const torch::Tensor& keys, const torch::Tensor& values,
+  const DecodeState& s = *state;
+  auto attend = [&s](const torch::Tensor& q_rows, const torch::Tensor& keys, const torch::Tensor& values,
                    const torch::Tensor& bias) {
-    auto scores = matmul_bf16(q_rows, keys.transpose(-1, -2)).to(torch::kFloat);
+    auto scores = matmul_bf16(s, q_rows, keys.transpose(-1, -2)).to(torch::kFloat);
     if (bias.defined()) scores.add_(bias);  // 5x faster than a broadcast masked_fill_
-    return matmul_bf16(torch::softmax(scores, -1).to(values.scalar_type()), values);
+    return matmul_bf16(s, torch::softmax(scores, -1).to(values.scalar_type()), values);
   };
   auto kp = k.narrow(2, 0, P), vp = v.narrow(2, 0, P);
   auto out_prefix = attend(q.narrow(2, 0, P), kp, vp, {});
   auto out_seq = attend(q.narrow(2, P, T - P), k, v, seq_bias);
-  return decode_linear(to_out, merge_heads(torch::cat({out_prefix, out_seq}, 2)).to(x.scalar_type()));
+  return decode_linear(s, to_out, merge_heads(torch::cat({out_prefix, out_seq}, 2)).to(x.scalar_type()));
 }
 
 void SelfAttentionImpl::write_cache(const torch::Tensor& x, const CacheSlots& at) {
-  auto kv = decode_linears({&to_k, &to_v}, x);
+  auto kv = decode_linears(*state, {&to_k, &to_v}, x);
   auto keys = split_heads(kv[0], heads), values = split_heads(kv[1], heads);
   KVCache& cache = *at.cache;
   cache.k[at.layer].narrow(2, at.start, x.size(1)).copy_(keys[0]);
@@ -348,10 +255,12 @@ void SelfAttentionImpl::write_cache(const torch::Tensor& x, const CacheSlots& at
 torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
   const int64_t T = x.size(1), B = x.size(0);
   const double scale = 1.0 / std::sqrt(double(head_dim));
-  auto qkv = decode_linears({&to_q, &to_k, &to_v}, x);  // a few positions: one parallel region
+  const DecodeState& s = *state;
+  auto qkv = decode_linears(s, {&to_q, &to_k, &to_v}, x);  // a few positions: one parallel region
   auto q = split_heads(qkv[0], heads);                  // [B, H, T, h]
   auto keys = split_heads(qkv[1], heads), values = split_heads(qkv[2], heads);
-  if (!at.cache) return decode_linear(to_out, merge_heads(attend_over(q, keys, values, blocked, false, scale)).to(x.scalar_type()));
+  if (!at.cache)
+    return decode_linear(s, to_out, merge_heads(attend_over(q, keys, values, blocked, false, scale)).to(x.scalar_type()));
   KVCache& cache = *at.cache;
   auto& K = cache.k[at.layer];
   auto& V = cache.v[at.layer];
@@ -362,31 +271,31 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Te
     K.narrow(2, cache.row(seq[b], lens[b] - T), T).copy_(keys[b]);
     V.narrow(2, cache.row(seq[b], lens[b] - T), T).copy_(values[b]);
   }
-  if (T == 1 && g_fast_gemv && x.device().is_cpu() && gemv_available_fp32())  // straight over the cache rows
-    return decode_linear(to_out, attend_cached_rows(cache, at.layer, qkv[0], seq, lens).to(x.scalar_type()));
-  if (T > 1 && B == 1 && g_fast_prefix && x.device().is_cpu() && K.scalar_type() == torch::kBFloat16 &&
-      !bf16_matmul_widened())
-    return decode_linear(to_out, merge_heads(attend_rows_bf16(q, sequence_rows(cache, K, 0, lens[0]),
+  if (T == 1 && s.options.fast_gemv && x.device().is_cpu() && gemv_available_fp32())  // straight over the cache rows
+    return decode_linear(s, to_out, attend_cached_rows(s, cache, at.layer, qkv[0], seq, lens).to(x.scalar_type()));
+  if (T > 1 && B == 1 && s.options.fast_prefix && x.device().is_cpu() && K.scalar_type() == torch::kBFloat16 &&
+      !s.options.bf16_widened())
+    return decode_linear(s, to_out, merge_heads(attend_rows_bf16(s, q, sequence_rows(cache, K, 0, lens[0]),
                                                               sequence_rows(cache, V, 0, lens[0]), blocked, scale)));
   std::vector<torch::Tensor> out;  // one sequence at a time over its own slots
   for (int64_t b = 0; b < B; ++b)
     out.push_back(attend_over(q.narrow(0, b, 1), sequence_rows(cache, K, seq[b], lens[b]),
                               sequence_rows(cache, V, seq[b], lens[b]), blocked, T == 1, scale));
-  return decode_linear(to_out, merge_heads(B == 1 ? out[0] : torch::cat(out, 0)).to(x.scalar_type()));
+  return decode_linear(s, to_out, merge_heads(B == 1 ? out[0] : torch::cat(out, 0)).to(x.scalar_type()));
 }
 
-GluFeedForwardImpl::GluFeedForwardImpl(int64_t dim) {
-  glu = register_module("0", Glu(dim, 4 * dim));
+GluFeedForwardImpl::GluFeedForwardImpl(int64_t dim, DecodeStatePtr s) : state(s) {
+  glu = register_module("0", Glu(dim, 4 * dim, std::move(s)));
   out = register_module("2", torch::nn::Linear(4 * dim, dim));
 }
 
-torch::Tensor GluImpl::forward(const torch::Tensor& x) { return glu_gelu(decode_linear(proj, x)); }
+torch::Tensor GluImpl::forward(const torch::Tensor& x) { return glu_gelu(decode_linear(*state, proj, x)); }
 
-torch::Tensor GluFeedForwardImpl::forward(const torch::Tensor& x) { return decode_linear(out, glu->forward(x)); }
+torch::Tensor GluFeedForwardImpl::forward(const torch::Tensor& x) { return decode_linear(*state, out, glu->forward(x)); }
 
-AttentionLayerImpl::AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim) {
+AttentionLayerImpl::AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim, DecodeStatePtr s) {
   norms = register_module("0", NormSlot(dim));
-  attn = register_module("1", SelfAttention(dim, heads, head_dim));
+  attn = register_module("1", SelfAttention(dim, heads, head_dim, std::move(s)));
 }
 
 torch::Tensor AttentionLayerImpl::forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at) {
@@ -397,69 +306,20 @@ torch::Tensor AttentionLayerImpl::forward_split(const torch::Tensor& x, int64_t 
   return attn->forward_split(norms->forward(x), prefix_len, seq_bias);
 }
 
-FeedForwardLayerImpl::FeedForwardLayerImpl(int64_t dim) {
+FeedForwardLayerImpl::FeedForwardLayerImpl(int64_t dim, DecodeStatePtr s) {
   norms = register_module("0", NormSlot(dim));
-  fn = register_module("1", FeedForwardFn(dim));
+  fn = register_module("1", FeedForwardFn(dim, std::move(s)));
 }
 
 torch::Tensor FeedForwardLayerImpl::forward(const torch::Tensor& x) { return fn->forward(norms->forward(x)); }
 
-void set_fast_gemv(bool on) { g_fast_gemv = on; }
-void set_fast_prefix(bool on) { g_fast_prefix = on; }
-bool fast_gemv_enabled() { return g_fast_gemv; }
-
-std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linear*> lins, const torch::Tensor& x) {
-  std::vector<torch::Tensor> out;
-  bool fast = true;
-  for (auto* l : lins) fast = fast && fast_gemv_applies(*l, x);
-  if (!fast) {
-    for (auto* l : lins) out.push_back(linear_forward(*l, x));
-    return out;
-  }
-  std::vector<const Int8Weights*> q8;
-  for (auto* l : lins) q8.push_back(x.scalar_type() == torch::kBFloat16 ? int8_weights_of((*l)->weight) : nullptr);
-  if (std::all_of(q8.begin(), q8.end(), [](const Int8Weights* q) { return q != nullptr; })) {
-    std::vector<GemvInt8Part> parts;
-    for (size_t i = 0; i < q8.size(); ++i) {
-      auto& lin = *lins.begin()[i];
-      const bool has_bias = lin->bias.defined() && lin->bias.numel() > 0;
-      auto shape = x.sizes().vec();
-      shape.back() = lin->weight.size(0);
-      out.push_back(torch::empty(shape, x.options()));
-      parts.push_back({q8[i]->Wq.data_ptr<int8_t>(), q8[i]->scale.data_ptr<float>(), q8[i]->row_sum.data_ptr<int32_t>(),
-                       has_bias ? lin->bias.data_ptr() : nullptr, out.back().data_ptr(), lin->weight.size(0)});
-    }
-    int64_t bytes = 0;
-    for (auto* q : q8) bytes += q->Wq.numel();
-    gemv_int8_parts(parts.data(), int(parts.size()), reinterpret_cast<const uint16_t*>(x.data_ptr()), x.size(-1),
-                    splitter_for(bytes, split_rows), x.numel() / x.size(-1));
-    return out;
-  }
-  std::vector<GemvPart> parts;
-  int64_t bytes = 0;
-  for (auto* l : lins) {
-    const auto& W = (*l)->weight;
-    bytes += W.numel() * int64_t(W.element_size());
-    const bool has_bias = (*l)->bias.defined() && (*l)->bias.numel() > 0;
-    auto shape = x.sizes().vec();
-    shape.back() = W.size(0);
-    out.push_back(torch::empty(shape, x.options()));
-    parts.push_back({W.data_ptr(), has_bias ? (*l)->bias.data_ptr() : nullptr, out.back().data_ptr(), W.size(0)});
-  }
-  gemv_parts(parts.data(), int(parts.size()), x.data_ptr(), x.size(-1), x.scalar_type() == torch::kBFloat16,
-             splitter_for(bytes, split_rows), x.numel() / x.size(-1));
-  return out;
-}
-
-torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x) { return decode_linears({&lin}, x)[0]; }
-
 // ---- decoder ------------------------------------------------------------------------
 
-DecoderImpl::DecoderImpl(const ModelConfig& c) {
+DecoderImpl::DecoderImpl(const ModelConfig& c, DecodeStatePtr s) {
   layers = register_module("layers", torch::nn::ModuleList());
   for (int64_t i = 0; i < c.depth; ++i) {
-    attn_layers.push_back(AttentionLayer(c.width, c.heads, c.head_dim));
-    ff_layers.push_back(FeedForwardLayer(c.width));
+    attn_layers.push_back(AttentionLayer(c.width, c.heads, c.head_dim, s));
+    ff_layers.push_back(FeedForwardLayer(c.width, s));
     layers->push_back(attn_layers.back());
     layers->push_back(ff_layers.back());
   }
@@ -540,20 +400,20 @@ static torch::nn::Sequential make_head(int64_t in, int64_t dim, int64_t out) {
                                torch::nn::ReLU(), torch::nn::Linear(dim, out));
 }
 
-TreeMeshGPTImpl::TreeMeshGPTImpl(const ModelConfig& c) : config_(c) {
+TreeMeshGPTImpl::TreeMeshGPTImpl(const ModelConfig& c) : config_(c), state_(std::make_shared<DecodeState>()) {
   c.validate();
   const int64_t D = c.width, C = c.point_width, Q = c.num_classes();
   sos_emb = register_parameter("sos_emb", torch::randn({D}));
   fc_edges = register_module("fc_edges", torch::nn::Linear(2 * C, D));
   sos_emb_2 = register_parameter("sos_emb_2", torch::randn({C}));
   fc_edges_2 = register_module("fc_edges_2", torch::nn::Linear(2 * C, D));
-  decoder = register_module("decoder", Decoder(c));
+  decoder = register_module("decoder", Decoder(c, state_));
   head_coord1 = register_module("head_coord1", make_head(D, D, Q + 2));
   coord1_emb = register_module("coord1_emb", torch::nn::Embedding(Q, D));
   head_coord2 = register_module("head_coord2", make_head(2 * D, D, Q));
   coord2_emb = register_module("coord2_emb", torch::nn::Embedding(Q, D));
   head_coord3 = register_module("head_coord3", make_head(3 * D, D, Q));
-  pc_encoder = register_module("pc_encoder", CloudEncoder(c));
+  pc_encoder = register_module("pc_encoder", CloudEncoder(c, state_));
   pc_adapter = register_module("pc_adapter", torch::nn::Linear(c.latent_dim, D));
 }
 
@@ -562,7 +422,7 @@ torch::Tensor TreeMeshGPTImpl::encode_points(const torch::Tensor& points) {
 }
 
 torch::Tensor TreeMeshGPTImpl::prefix_from_latents(const torch::Tensor& latents) {
-  return linear_forward(pc_adapter, latents.to(pc_adapter->weight.scalar_type()));
+  return linear_forward(*state_, pc_adapter, latents.to(pc_adapter->weight.scalar_type()));
 }
 
 torch::Tensor dequantize_tensor(const torch::Tensor& q, int bits) {
@@ -586,9 +446,9 @@ torch::Tensor TreeMeshGPTImpl::embed_inputs(const torch::Tensor& kind, const tor
   auto eu = pc_encoder->point_embed->forward(dequantize_tensor(u_q.to(dev), bits));  // [B, N, C]
   auto ev = pc_encoder->point_embed->forward(dequantize_tensor(v_q.to(dev), bits));
   // a few positions (decoding) go through the GEMV kernels, row by row the same for any batch
-  auto edge = decode_linear(fc_edges, torch::cat({eu, ev}, -1)).to(torch::kFloat);
+  auto edge = decode_linear(*state_, fc_edges, torch::cat({eu, ev}, -1)).to(torch::kFloat);
   auto sos2_in = torch::cat({eu, sos_emb_2.expand_as(eu)}, -1);
-  auto sos2 = decode_linear(fc_edges_2, sos2_in).to(torch::kFloat);
+  auto sos2 = decode_linear(*state_, fc_edges_2, sos2_in).to(torch::kFloat);
   auto sos = sos_emb.to(torch::kFloat).expand_as(edge);
   auto ku = k.unsqueeze(-1);
   auto emb = torch::where(ku == int64_t(InputKind::Sos), sos,
@@ -600,13 +460,13 @@ torch::Tensor TreeMeshGPTImpl::embed_inputs(const torch::Tensor& kind, const tor
 // Linear / ReLU / Linear / ReLU / Linear; a few positions go through the decode GEMVs
 // (LibTorch's batch-1 bf16 linear is several times slower), more through LibTorch's GEMM
 // (widened where bf16 is slow), training through forward().
-static torch::Tensor run_head(torch::nn::Sequential& head, const torch::Tensor& x) {
+static torch::Tensor run_head(const DecodeState& s, torch::nn::Sequential& head, const torch::Tensor& x) {
   if (torch::GradMode::is_enabled()) return head->forward(x);
   auto h = x.contiguous();
   for (auto& m : head->children()) {
     if (auto impl = std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)) {
       torch::nn::Linear l(impl);
-      h = decode_linear(l, h);
+      h = decode_linear(s, l, h);
     } else if (m->as<torch::nn::ReLU>()) {
       h = torch::relu(h);
     } else {
@@ -616,14 +476,14 @@ static torch::Tensor run_head(torch::nn::Sequential& head, const torch::Tensor& 
   return h;
 }
 
-torch::Tensor TreeMeshGPTImpl::logits_z(const torch::Tensor& h) { return run_head(head_coord1, h); }
+torch::Tensor TreeMeshGPTImpl::logits_z(const torch::Tensor& h) { return run_head(*state_, head_coord1, h); }
 
 torch::Tensor TreeMeshGPTImpl::logits_y(const torch::Tensor& h, const torch::Tensor& z) {
-  return run_head(head_coord2, torch::cat({h, coord1_emb->forward(z)}, -1));
+  return run_head(*state_, head_coord2, torch::cat({h, coord1_emb->forward(z)}, -1));
 }
 
 torch::Tensor TreeMeshGPTImpl::logits_x(const torch::Tensor& h, const torch::Tensor& z, const torch::Tensor& y) {
-  return run_head(head_coord3, torch::cat({h, coord1_emb->forward(z), coord2_emb->forward(y)}, -1));
+  return run_head(*state_, head_coord3, torch::cat({h, coord1_emb->forward(z), coord2_emb->forward(y)}, -1));
 }
 
 void TreeMeshGPTImpl::to_dtype(torch::Dtype dtype) {
@@ -641,49 +501,18 @@ std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& 
   return out;
 }
 
-namespace {
-void require_int8_decoding(const torch::Tensor& W) {
-  if (W.scalar_type() != torch::kBFloat16 || !W.device().is_cpu())
-    fail("int8 decoding: the model must be bf16 on the CPU");
-}
-
-// Registers Wq / scale for W; the caller holds g_int8_mutex. [O(1)]
-void register_int8_locked(const torch::Tensor& W, torch::Tensor Wq, torch::Tensor scale) {
-  auto row_sum = torch::empty({Wq.size(0)}, torch::kInt);
-  int8_row_sums(Wq.data_ptr<int8_t>(), Wq.size(0), Wq.size(1), row_sum.data_ptr<int32_t>());
-  g_int8.insert_or_assign(W.unsafeGetTensorImpl(),
-                          Int8Weights{c10::weak_intrusive_ptr<c10::TensorImpl, c10::UndefinedTensorImpl>(W.getIntrusivePtr()),
-                                      std::move(Wq), std::move(scale), std::move(row_sum)});
-}
-
-void drop_expired_int8_locked() {
-  for (auto it = g_int8.begin(); it != g_int8.end();) it = it->second.weight.expired() ? g_int8.erase(it) : std::next(it);
-}
-}  // namespace
-
-void use_int8_decode_weights(const torch::Tensor& W, const torch::Tensor& Wq, const torch::Tensor& scale) {
-  require_int8_decoding(W);
-  if (W.dim() != 2 || Wq.scalar_type() != torch::kInt8 || Wq.sizes() != W.sizes() ||
-      scale.scalar_type() != torch::kFloat || scale.dim() != 1 || scale.size(0) != W.size(0))
-    fail("int8 decoding: weights {} need int8 weights of that shape and float [{}] scales", shape_string(W.sizes().vec()),
-         W.size(0));
-  std::unique_lock lock(g_int8_mutex);
-  drop_expired_int8_locked();
-  register_int8_locked(W, Wq.contiguous(), scale.contiguous());
-}
-
 int64_t quantize_for_decoding(TreeMeshGPTImpl& m) {
-  require_int8_decoding(m.dtype_probe());
+  if (m.dtype_probe().scalar_type() != torch::kBFloat16 || !m.dtype_probe().device().is_cpu())
+    fail("int8 decoding: the model must be bf16 on the CPU");
   torch::NoGradGuard ng;
+  DecodeState& state = m.decode_state();
   int64_t bytes = 0;
-  std::unique_lock lock(g_int8_mutex);
-  drop_expired_int8_locked();
   for (auto& p : m.named_parameters(true)) {
     auto& W = p.value();
     if (!int8_quantizable(p.key(), W.sizes().vec())) continue;
     const int64_t out = W.size(0), in = W.size(1);
     bytes += out * in + out * 4;
-    if (g_int8.count(W.unsafeGetTensorImpl())) continue;  // done already (or loaded from an int8 file)
+    if (state.has_int8(W)) continue;  // done already (or loaded from an int8 file)
     auto Wc = W.contiguous();
     auto Wq = torch::empty({out, in}, torch::kInt8), scale = torch::empty({out}, torch::kFloat);
     auto deq = torch::empty({out, in}, torch::kBFloat16);
@@ -697,18 +526,9 @@ int64_t quantize_for_decoding(TreeMeshGPTImpl& m) {
       dequantize_rows_int8(q + r0 * in, sc + r0, r1 - r0, in, DType::BFloat16, d16 + r0 * in);
     });
     W.copy_(deq);
-    register_int8_locked(W, Wq, scale);
+    state.use_int8(W, Wq, scale);
   }
   return bytes;
-}
-
-void init_torch_threads(int threads) {
-  int n = threads;
-  if (n <= 0) {
-    const char* env = std::getenv("TREEMESH_THREADS");
-    n = env && *env ? std::atoi(env) : int(std::thread::hardware_concurrency());
-  }
-  at::set_num_threads(std::max(1, n));
 }
 
 }  // namespace treemesh

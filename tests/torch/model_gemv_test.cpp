@@ -143,8 +143,9 @@ TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
     for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
       lin->to(dtype);
       auto x = torch::randn({1, 1, in}).to(dtype);
-      test::FastGemvScope on(true);
-      auto got = decode_linear(lin, x);
+      DecodeState state;
+      test::FastGemvScope on(state, true);
+      auto got = decode_linear(state, lin, x);
       ASSERT_EQ(got.sizes(), (std::vector<int64_t>{1, 1, out}));
       ASSERT_EQ(got.scalar_type(), dtype);
       auto want = torch::empty_like(got);
@@ -153,11 +154,15 @@ TEST(ModelGemv, DecodeLinearRunsTheKernelsAndFallsBackToForward) {
       const double scale = want.to(torch::kFloat).abs().max().item<double>();
       const double tol = dtype == torch::kBFloat16 ? 1.0 / 128 * scale : 1e-5 * (1 + scale);
       EXPECT_LE((got.to(torch::kFloat) - want.to(torch::kFloat)).abs().max().item<double>(), tol) << in << "x" << out;
-      test::FastGemvScope off(false);
-      EXPECT_TRUE(torch::equal(decode_linear(lin, x), linear_forward(lin, x))) << "fallback " << in << "x" << out;
-      set_bf16_matmul(Bf16Matmul::native);
-      EXPECT_TRUE(torch::equal(decode_linear(lin, x), lin->forward(x))) << "native fallback " << in << "x" << out;
-      set_bf16_matmul(Bf16Matmul::automatic);
+      // every split of the rows gives the same bits: on the calling thread, or on all threads
+      state.options.parallel_min_bytes = 0;
+      EXPECT_TRUE(torch::equal(decode_linear(state, lin, x), got)) << "split " << in << "x" << out;
+      state.options.parallel_min_bytes = int64_t{1} << 40;
+      EXPECT_TRUE(torch::equal(decode_linear(state, lin, x), got)) << "one thread " << in << "x" << out;
+      test::FastGemvScope off(state, false);
+      EXPECT_TRUE(torch::equal(decode_linear(state, lin, x), linear_forward(state, lin, x))) << "fallback " << in << "x" << out;
+      state.options.bf16_matmul = Bf16Matmul::native;
+      EXPECT_TRUE(torch::equal(decode_linear(state, lin, x), lin->forward(x))) << "native fallback " << in << "x" << out;
     }
   }
 }

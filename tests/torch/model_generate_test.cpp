@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "treemesh/model/device.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/kernels/gemv.hpp"
 #include "treemesh/model/generate.hpp"

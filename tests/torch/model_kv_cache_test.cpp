@@ -3,6 +3,7 @@
 
 #include "model_test_util.hpp"
 #include "treemesh/error.hpp"
+#include "treemesh/model/device.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
 
 namespace treemesh {
@@ -68,9 +69,9 @@ TEST(ModelKvCache, Bf16CacheEqualsFp32CacheForABf16Model) {
   auto prefix = torch::randn({1, cfg.latent_queries, cfg.width}).to(torch::kBFloat16);
   const int64_t N = 24, P = prefix.size(1);
   auto inputs = torch::randn({1, N, cfg.width}).to(torch::kBFloat16);
-  set_fast_prefix(false);  // the prefill's attention in fp32 for both: only the cache's dtype differs
+  m->decode_state().options.fast_prefix = false;  // the prefill's attention in fp32 for both: only the cache's dtype differs
   for (bool fast : {true, false}) {
-    test::FastGemvScope scope(fast);
+    test::FastGemvScope scope(m->decode_state(), fast);
     KVCache c16, c32;
     c16.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(torch::kBFloat16));
     c32.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(torch::kFloat));
@@ -88,7 +89,6 @@ TEST(ModelKvCache, Bf16CacheEqualsFp32CacheForABf16Model) {
     EXPECT_GT(scale, 0.1);
     EXPECT_LT(worst, 1e-6 * (1 + scale)) << (fast ? "AVX-512 kernel" : "LibTorch fallback");
   }
-  set_fast_prefix(true);
 }
 
 // The prefill's blocked bf16 attention (bf16 scores and weights, fp32 softmax) moves the
@@ -107,18 +107,18 @@ TEST(ModelKvCache, FastBf16PrefillCostsLessThanBf16Weights) {
   auto prefix = torch::randn({1, cfg.latent_queries, cfg.width});
   const int64_t N = 12, P = prefix.size(1);
   auto inputs = torch::randn({1, N, cfg.width});
+  m16->decode_state().options.bf16_matmul = Bf16Matmul::native;  // the blocked path runs only with LibTorch's bf16 GEMM
   auto outputs = [&](TreeMeshGPTImpl& m, bool fast_prefix) {
-    set_fast_prefix(fast_prefix);
+    m.decode_state().options.fast_prefix = fast_prefix;
     const auto dt = m.dtype_probe().scalar_type();
     KVCache c;
     c.allocate(cfg.depth, cfg.heads, cfg.head_dim, P + N, torch::TensorOptions().dtype(dt));
     m.decoder->prefill(c, prefix.to(dt));
     std::vector<torch::Tensor> h;
     for (int64_t s = 0; s < N; ++s) h.push_back(m.decoder->step(c, inputs.narrow(1, s, 1).to(dt), P + s).to(torch::kFloat));
-    set_fast_prefix(true);
+    m.decode_state().options.fast_prefix = true;
     return torch::cat(h, 1);
   };
-  set_bf16_matmul(Bf16Matmul::native);  // the blocked bf16 path runs only with LibTorch's bf16 GEMM
   auto exact = outputs(*m32, true);  // an fp32 cache: the prefill's fp32 path either way
   auto bf16_slow = outputs(*m16, false), bf16_fast = outputs(*m16, true);
   const double dtype_cost = (bf16_slow - exact).abs().mean().item<double>();
@@ -134,7 +134,6 @@ TEST(ModelKvCache, FastBf16PrefillCostsLessThanBf16Weights) {
   auto at_once = m16->decoder->step(c, inputs.to(torch::kBFloat16), P).to(torch::kFloat);
   EXPECT_LT((at_once - bf16_fast).abs().mean().item<double>(), dtype_cost);
   EXPECT_TRUE(at_once.isfinite().all().item<bool>());
-  set_bf16_matmul(Bf16Matmul::automatic);
 }
 
 // Where LibTorch's bf16 GEMM is slow (no AVX512-BF16), a bf16 model's many-row products run
@@ -156,9 +155,9 @@ TEST(ModelKvCache, WidenedBf16ProductsAreAtLeastAsExactAsTheBf16Gemm) {
   auto points = torch::rand({1, cfg.input_points, 3}) - 0.5;
   const int64_t N = 12;
   auto inputs = torch::randn({1, N, cfg.width});
-  set_fast_prefix(false);  // the same attention path for every run: only the products differ
   auto outputs = [&](TreeMeshGPTImpl& m, Bf16Matmul mode) {
-    set_bf16_matmul(mode);
+    m.decode_state().options.fast_prefix = false;  // the same attention path for every run: only the products differ
+    m.decode_state().options.bf16_matmul = mode;
     const auto dt = m.dtype_probe().scalar_type();
     auto latents = m.encode_points(points);
     auto prefix = m.prefix_from_latents(latents);
@@ -173,9 +172,7 @@ TEST(ModelKvCache, WidenedBf16ProductsAreAtLeastAsExactAsTheBf16Gemm) {
   auto exact = outputs(*m32, Bf16Matmul::native);
   auto native = outputs(*m16, Bf16Matmul::native);
   auto widened = outputs(*m16, Bf16Matmul::widened);
-  EXPECT_TRUE(bf16_matmul_widened());
-  set_bf16_matmul(Bf16Matmul::automatic);
-  set_fast_prefix(true);
+  EXPECT_TRUE(m16->decode_state().options.bf16_widened());
   const double native_cost = (native - exact).abs().mean().item<double>();
   const double widened_cost = (widened - exact).abs().mean().item<double>();
   const double scale = exact.abs().mean().item<double>();
@@ -201,6 +198,48 @@ TEST(ModelKvCache, RefusesSlotsOutsideTheCache) {
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 1, cfg.width}), 3), Error);  // a prefix slot
   EXPECT_THROW(m->decoder->step(cache, torch::randn({1, 3, cfg.width}), 8), Error);  // runs past the end
   EXPECT_NO_THROW(m->decoder->step(cache, torch::randn({1, 2, cfg.width}), 8));
+}
+
+// Two models in one process are independent: each holds its own decode options and int8
+// decode weights (DecodeState), so quantizing one model or switching its kernels changes
+// nothing in the other's decoding, bit for bit.
+TEST(ModelDecodeState, TwoModelsInOneProcessAreIndependent) {
+  init_torch_threads();
+  torch::manual_seed(8);
+  auto cfg = model_preset("tiny");
+  cfg.latent_queries = 16;
+  TreeMeshGPT a(cfg), b(cfg);
+  a->eval(), b->eval();
+  torch::NoGradGuard ng;
+  for (auto& [k, v] : model_state(*b)) v.copy_(a->named_parameters(true).contains(k) ? a->named_parameters(true)[k] : a->named_buffers(true)[k]);
+  a->to_dtype(torch::kBFloat16);
+  b->to_dtype(torch::kBFloat16);
+  auto prefix = torch::randn({1, cfg.latent_queries, cfg.width}).to(torch::kBFloat16);
+  auto inputs = torch::randn({1, 8, cfg.width}).to(torch::kBFloat16);
+  auto steps = [&](TreeMeshGPTImpl& m) {
+    KVCache c;
+    c.allocate(cfg.depth, cfg.heads, cfg.head_dim, prefix.size(1) + inputs.size(1), torch::TensorOptions().dtype(torch::kBFloat16));
+    m.decoder->prefill(c, prefix);
+    std::vector<torch::Tensor> h;
+    for (int64_t s = 0; s < inputs.size(1); ++s) {
+      auto hs = m.decoder->step(c, inputs.narrow(1, s, 1), prefix.size(1) + s);
+      h.push_back(m.logits_z(hs).to(torch::kFloat));
+    }
+    return torch::cat(h, 1);
+  };
+  auto before = steps(*b);
+  ASSERT_TRUE(torch::equal(steps(*a), before)) << "equal weights, equal options: equal outputs";
+  EXPECT_GT(quantize_for_decoding(*a), 0);
+  EXPECT_GT(a->decode_state().int8_count(), 0);
+  EXPECT_EQ(b->decode_state().int8_count(), 0);
+  auto a_int8 = steps(*a);
+  EXPECT_FALSE(torch::equal(a_int8, before)) << "the int8 model decodes the same numbers";
+  EXPECT_TRUE(torch::equal(steps(*b), before)) << "quantizing one model changed the other";
+  a->decode_state().options.fast_gemv = false;
+  a->decode_state().options.parallel_min_bytes = 0;
+  a->decode_state().options.bf16_matmul = Bf16Matmul::native;
+  EXPECT_TRUE(b->decode_state().options.fast_gemv);
+  EXPECT_TRUE(torch::equal(steps(*b), before)) << "one model's options changed the other";
 }
 
 }  // namespace

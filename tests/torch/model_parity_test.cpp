@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "model_test_util.hpp"
+#include "treemesh/model/device.hpp"
 #include "treemesh/model/model_weights.hpp"
 
 namespace treemesh {

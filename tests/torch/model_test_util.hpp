@@ -11,16 +11,17 @@
 
 namespace treemesh::test {
 
-// Switches the decode GEMV kernels for a scope and restores the previous setting however
-// the scope ends (a failed ASSERT returns early).
+// Switches a model's decode GEMV kernels for a scope and restores the previous setting
+// however the scope ends (a failed ASSERT returns early).
 class FastGemvScope {
  public:
-  explicit FastGemvScope(bool on) : previous_(fast_gemv_enabled()) { set_fast_gemv(on); }
-  ~FastGemvScope() { set_fast_gemv(previous_); }
+  FastGemvScope(DecodeState& s, bool on) : state_(s), previous_(s.options.fast_gemv) { s.options.fast_gemv = on; }
+  ~FastGemvScope() { state_.options.fast_gemv = previous_; }
   FastGemvScope(const FastGemvScope&) = delete;
   FastGemvScope& operator=(const FastGemvScope&) = delete;
 
  private:
+  DecodeState& state_;
   bool previous_;
 };
 

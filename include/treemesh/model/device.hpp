@@ -13,6 +13,10 @@ namespace treemesh {
 // GPUs present. [O(1)]
 torch::Device parse_device(const std::string& name);
 
+// Sets at::set_num_threads: `threads` when > 0, else $TREEMESH_THREADS, else every core
+// (LibTorch's own default is 1 here). Call once per process before heavy work. [O(1)]
+void init_torch_threads(int threads = 0);
+
 // Whether this LibTorch was built with CUDA and sees at least one GPU. [O(1)]
 bool cuda_available();
 

@@ -41,7 +41,7 @@ struct LoadedModel {
 // tensor but the PointEmbed basis, which keeps its exact fixed values (a file's copy is only
 // checked: an older treemesh stored it in bf16). An int8 weights file (convert-weights
 // --dtype int8) loads its dequantized weights, and in bf16 on the CPU also hands each int8
-// tensor to the decode GEMVs as stored (use_int8_decode_weights). Throws Error "PATH: ..." for garbage,
+// tensor to the decode GEMVs as stored (the model's DecodeState::use_int8). Throws Error "PATH: ..." for garbage,
 // missing/unexpected/wrong-shape keys, a config out of range, or a config other than *expect.
 // [O(file size)]
 LoadedModel load_model(const std::string& path, const LoadOptions& opt = {});

@@ -6,8 +6,13 @@
 //
 // Shapes: B batch, P prefix length (latent queries M), N sequence length, D width,
 // C point width, H heads, h head width, Q = 2^quant_bits.
+//
+// Every module that runs a linear holds its model's DecodeState (decode_state.hpp): the
+// options and int8 weights of the CPU decode path. A module built alone gets a state of its
+// own (the default argument); TreeMeshGPTImpl gives all of its modules one.
 #include <torch/torch.h>
 
+#include "treemesh/model/decode_state.hpp"
 #include "treemesh/model/kv_cache.hpp"
 #include "treemesh/model/model_config.hpp"
 
@@ -35,31 +40,33 @@ TORCH_MODULE(NormSlot);
 // PointEmbed: basis [3, 24] buffer, mlp Linear(51 -> C).
 class PointEmbedImpl : public torch::nn::Module {
  public:
-  explicit PointEmbedImpl(int64_t out_dim);
+  explicit PointEmbedImpl(int64_t out_dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   torch::Tensor forward(const torch::Tensor& xyz);  // [..., 3] float -> [..., C]
   // [sin(proj), cos(proj), xyz] [..., 51] in fp32 with proj = xyz @ basis, also under bf16
   // autocast (which would run the matmul in bf16: 0.4 rad off at 201 rad). [O(n)]
   torch::Tensor features(const torch::Tensor& xyz);
   torch::Tensor basis;
   torch::nn::Linear mlp{nullptr};
+  DecodeStatePtr state;
 };
 TORCH_MODULE(PointEmbed);
 
 // The encoder's cross-attention block (keys norm, norm_context, fn.{to_q,to_kv,to_out}).
 class CrossAttentionFnImpl : public torch::nn::Module {
  public:
-  explicit CrossAttentionFnImpl(int64_t dim);
+  explicit CrossAttentionFnImpl(int64_t dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   // One head of width C: normed queries [B, M, C], normed context [B, N, C] -> [B, M, C].
   // [O(B M N C + (M + N) C^2)]
   torch::Tensor forward(const torch::Tensor& queries, const torch::Tensor& context);
   torch::nn::Linear to_q{nullptr}, to_kv{nullptr}, to_out{nullptr};
   int64_t dim;
+  DecodeStatePtr state;
 };
 TORCH_MODULE(CrossAttentionFn);
 
 class CrossAttentionBlockImpl : public torch::nn::Module {
  public:
-  explicit CrossAttentionBlockImpl(int64_t dim);
+  explicit CrossAttentionBlockImpl(int64_t dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   // queries [B, M, C], context [B, N, C] -> [B, M, C] (attention output, no residual)
   torch::Tensor forward(const torch::Tensor& queries, const torch::Tensor& context);
   torch::nn::LayerNorm norm{nullptr}, norm_context{nullptr};
@@ -70,15 +77,17 @@ TORCH_MODULE(CrossAttentionBlock);
 // GEGLU feed-forward with keys net.0 (C -> 8C) and net.2 (4C -> C).
 class GegluNetImpl : public torch::nn::Module {
  public:
-  GegluNetImpl(int64_t dim, int64_t inner);
+  GegluNetImpl(int64_t dim, int64_t inner, DecodeStatePtr s = std::make_shared<DecodeState>());
   torch::Tensor forward(const torch::Tensor& x);  // [.., C] -> [.., C]
   torch::nn::Linear in{nullptr}, out{nullptr};
+  DecodeStatePtr state;
 };
 TORCH_MODULE(GegluNet);
 
 class GegluFnImpl : public torch::nn::Module {
  public:
-  explicit GegluFnImpl(int64_t dim) : net(register_module("net", GegluNet(dim, 4 * dim))) {}
+  explicit GegluFnImpl(int64_t dim, DecodeStatePtr s = std::make_shared<DecodeState>())
+      : net(register_module("net", GegluNet(dim, 4 * dim, std::move(s)))) {}
   torch::Tensor forward(const torch::Tensor& x) { return net->forward(x); }
   GegluNet net;
 };
@@ -86,7 +95,7 @@ TORCH_MODULE(GegluFn);
 
 class FeedForwardBlockImpl : public torch::nn::Module {
  public:
-  explicit FeedForwardBlockImpl(int64_t dim);
+  explicit FeedForwardBlockImpl(int64_t dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   torch::Tensor forward(const torch::Tensor& x);  // [.., C] -> [.., C] (no residual)
   torch::nn::LayerNorm norm{nullptr};
   GegluFn fn{nullptr};
@@ -96,16 +105,17 @@ TORCH_MODULE(FeedForwardBlock);
 // to_latent: "0" LayerNorm(C), "1" Linear(C -> latent_dim).
 class ToLatentImpl : public torch::nn::Module {
  public:
-  ToLatentImpl(int64_t dim, int64_t latent_dim);
+  ToLatentImpl(int64_t dim, int64_t latent_dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   torch::Tensor forward(const torch::Tensor& x);  // [.., C] -> [.., latent_dim]
   torch::nn::LayerNorm norm{nullptr};
   torch::nn::Linear proj{nullptr};
+  DecodeStatePtr state;
 };
 TORCH_MODULE(ToLatent);
 
 class CloudEncoderImpl : public torch::nn::Module {
  public:
-  explicit CloudEncoderImpl(const ModelConfig& c);
+  explicit CloudEncoderImpl(const ModelConfig& c, DecodeStatePtr s = std::make_shared<DecodeState>());
   // points [B, N, 3] in [-0.5, 0.5] -> latents [B, M, latent_dim]. [O(B M N C)]
   torch::Tensor forward(const torch::Tensor& points);
   PointEmbed point_embed{nullptr};
@@ -135,7 +145,7 @@ struct CacheSlots {
 // Decoder self-attention (keys to_q, to_k, to_v, to_out; no biases).
 class SelfAttentionImpl : public torch::nn::Module {
  public:
-  SelfAttentionImpl(int64_t dim, int64_t heads, int64_t head_dim);
+  SelfAttentionImpl(int64_t dim, int64_t heads, int64_t head_dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   // Normed x [B, T, D] -> [B, T, D] (no residual). blocked [T, keys] true where a position
   // may not attend, or undefined (everything visible). With a cache (B = 1, or B sequences
   // of one position each) the call's keys and values are written to its slots first and
@@ -153,31 +163,36 @@ class SelfAttentionImpl : public torch::nn::Module {
   void write_cache(const torch::Tensor& x, const CacheSlots& at);
   torch::nn::Linear to_q{nullptr}, to_k{nullptr}, to_v{nullptr}, to_out{nullptr};
   int64_t heads, head_dim;
+  DecodeStatePtr state;
 };
 TORCH_MODULE(SelfAttention);
 
 // GLU: "proj" Linear(D -> 8D); value * gelu(gate).
 class GluImpl : public torch::nn::Module {
  public:
-  GluImpl(int64_t dim, int64_t inner) : proj(register_module("proj", torch::nn::Linear(dim, 2 * inner))) {}
+  GluImpl(int64_t dim, int64_t inner, DecodeStatePtr s = std::make_shared<DecodeState>())
+      : proj(register_module("proj", torch::nn::Linear(dim, 2 * inner))), state(std::move(s)) {}
   torch::Tensor forward(const torch::Tensor& x);  // [.., D] -> [.., 4D]
   torch::nn::Linear proj;
+  DecodeStatePtr state;
 };
 TORCH_MODULE(Glu);
 
 // ff: "0" GLU, "2" Linear(4D -> D) ("1" is a parameterless dropout in the reference).
 class GluFeedForwardImpl : public torch::nn::Module {
  public:
-  explicit GluFeedForwardImpl(int64_t dim);
+  explicit GluFeedForwardImpl(int64_t dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   torch::Tensor forward(const torch::Tensor& x);  // [.., D] -> [.., D]
   Glu glu{nullptr};
   torch::nn::Linear out{nullptr};
+  DecodeStatePtr state;
 };
 TORCH_MODULE(GluFeedForward);
 
 class FeedForwardFnImpl : public torch::nn::Module {
  public:
-  explicit FeedForwardFnImpl(int64_t dim) : ff(register_module("ff", GluFeedForward(dim))) {}
+  explicit FeedForwardFnImpl(int64_t dim, DecodeStatePtr s = std::make_shared<DecodeState>())
+      : ff(register_module("ff", GluFeedForward(dim, std::move(s)))) {}
   torch::Tensor forward(const torch::Tensor& x) { return ff->forward(x); }
   GluFeedForward ff;
 };
@@ -187,7 +202,7 @@ TORCH_MODULE(FeedForwardFn);
 // forward() is the branch alone (pre-norm, no residual): [B, T, D] -> [B, T, D].
 class AttentionLayerImpl : public torch::nn::Module {
  public:
-  AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim);
+  AttentionLayerImpl(int64_t dim, int64_t heads, int64_t head_dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& blocked, const CacheSlots& at = {});
   torch::Tensor forward_split(const torch::Tensor& x, int64_t prefix_len, const torch::Tensor& seq_bias);
   NormSlot norms{nullptr};
@@ -197,7 +212,7 @@ TORCH_MODULE(AttentionLayer);
 
 class FeedForwardLayerImpl : public torch::nn::Module {
  public:
-  explicit FeedForwardLayerImpl(int64_t dim);
+  explicit FeedForwardLayerImpl(int64_t dim, DecodeStatePtr s = std::make_shared<DecodeState>());
   torch::Tensor forward(const torch::Tensor& x);
   NormSlot norms{nullptr};
   FeedForwardFn fn{nullptr};
@@ -206,7 +221,7 @@ TORCH_MODULE(FeedForwardLayer);
 
 class DecoderImpl : public torch::nn::Module {
  public:
-  explicit DecoderImpl(const ModelConfig& c);
+  explicit DecoderImpl(const ModelConfig& c, DecodeStatePtr s = std::make_shared<DecodeState>());
   // Full forward. x [B, P + N, D]; the first `prefix_len` positions attend to each other
   // fully, the rest attend to the prefix and causally to the sequence. -> [B, P + N, D]
   // after the final norm. Attention skips the masked (prefix x sequence) block (forward_split).
@@ -276,6 +291,10 @@ class TreeMeshGPTImpl : public torch::nn::Module {
   // Converts the weights to `dtype` (kFloat or kBFloat16); the PointEmbed basis stays fp32
   // (pi * 2^7 in bf16 would shift projections by a tenth of a radian).
   void to_dtype(torch::Dtype dtype);
+  // This model's CPU decode options and int8 weights, shared by all of its modules and by no
+  // other model. [O(1)]
+  DecodeState& decode_state() { return *state_; }
+  const DecodeState& decode_state() const { return *state_; }
 
   torch::Tensor sos_emb, sos_emb_2;
   torch::nn::Linear fc_edges{nullptr}, fc_edges_2{nullptr};
@@ -287,6 +306,7 @@ class TreeMeshGPTImpl : public torch::nn::Module {
 
  private:
   ModelConfig config_;
+  DecodeStatePtr state_;
 };
 TORCH_MODULE(TreeMeshGPT);
 
@@ -297,51 +317,13 @@ torch::Tensor dequantize_tensor(const torch::Tensor& q, int bits);
 // buffers. These are exactly the reference state-dict keys.
 std::vector<std::pair<std::string, torch::Tensor>> model_state(TreeMeshGPTImpl& m);
 
-// y = lin(x) for one position, or a few (a batch of decodes: up to kDecodeBatchRows rows), on
-// the CPU with the AVX-512 GEMV kernels (gemv.hpp) when possible (no grad, contiguous, same
-// dtype), else lin->forward(x). x [.., in]. A row's result does not depend on the others.
-inline constexpr int64_t kDecodeBatchRows = 16;
-torch::Tensor decode_linear(torch::nn::Linear& lin, const torch::Tensor& x);
-// Several linears of the same x (a layer's q, k, v) in one parallel region; each falls back
-// to forward() unless all can use the GEMV kernels.
-std::vector<torch::Tensor> decode_linears(std::initializer_list<torch::nn::Linear*> lins, const torch::Tensor& x);
-// The GEMV kernels are on unless TREEMESH_TORCH_GEMV is set; this switches them.
-void set_fast_gemv(bool on);
-bool fast_gemv_enabled();
-// The prefill over a bf16 cache on the CPU runs its attention as blocked bf16 matmuls with an
-// fp32 softmax (on by default); off: the fp32 path, which bench decode compares against.
-void set_fast_prefix(bool on);
-
-// Many-row products of a bf16 model on the CPU (the point encoder, the prefill, scoring): on a
-// CPU without AVX512-BF16, LibTorch's bf16 GEMM runs at 1-4 GFLOP/s against 100+ in fp32, so
-// each product widens its operands to fp32 (one layer's weights at a time: the model stays
-// bf16 in memory) and rounds the result back to bf16, as a bf16 GEMM does. `automatic` (the
-// default) widens exactly when the CPU lacks AVX512-BF16; tests force either way. Training
-// (autograd on) is never widened: `train --precision auto` chooses there.
-enum class Bf16Matmul { automatic, native, widened };
-void set_bf16_matmul(Bf16Matmul mode);
-// True when bf16 products are widened now. [O(1)]
-bool bf16_matmul_widened();
-// lin(x), widened as above when x and the weight are bf16, else lin->forward(x). [O(rows * in * out)]
-torch::Tensor linear_forward(torch::nn::Linear& lin, const torch::Tensor& x);
-// matmul(a, b), widened as above when both are bf16. [O(product)]
-torch::Tensor matmul_bf16(const torch::Tensor& a, const torch::Tensor& b);
-
 // Int8 decoding (`--dtype int8`): every linear a decode step runs (the decoder's, the input
-// embedding's, the heads') gets int8 weights with one scale per output row (gemv.hpp); the
-// bf16 weights are replaced by their dequantized values, so the prefill and scoring run the
-// same numbers. Decode steps then read half the weight bytes. The model must be bf16 on the
-// CPU. Returns the int8 bytes held. [O(weights)]
+// embedding's, the heads') gets int8 weights with one scale per output row (gemv.hpp), held
+// in the model's DecodeState; the bf16 weights are replaced by their dequantized values, so
+// the prefill and scoring run the same numbers. Decode steps then read half the weight
+// bytes. The model must be bf16 on the CPU. Returns the int8 bytes held. [O(weights)]
 // Weights already quantized (an int8 weights file, ckpt/int8_weights.hpp) count as done: the
 // int8 bytes are counted, nothing is quantized again.
 int64_t quantize_for_decoding(TreeMeshGPTImpl& model);
-// Makes the decode GEMVs of bf16 CPU weight W [out, in] read Wq (int8 [out, in]) and scale
-// (float [out]) instead: the loader of an int8 weights file, whose W already holds the
-// dequantized values. Throws Error for other shapes or a model off the CPU. [O(1)]
-void use_int8_decode_weights(const torch::Tensor& W, const torch::Tensor& Wq, const torch::Tensor& scale);
-
-// Sets at::set_num_threads: `threads` when > 0, else $TREEMESH_THREADS, else every core
-// (LibTorch's own default is 1 here). Call once per process before heavy work. [O(1)]
-void init_torch_threads(int threads = 0);
 
 }  // namespace treemesh
