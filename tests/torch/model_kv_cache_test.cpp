@@ -102,7 +102,7 @@ TEST(ModelKvCache, FastBf16PrefillCostsLessThanBf16Weights) {
   TreeMeshGPT m32(cfg), m16(cfg);
   m32->eval(), m16->eval();
   torch::NoGradGuard ng;
-  for (auto& [k, v] : model_state(*m16)) v.copy_(m32->named_parameters(true).contains(k) ? m32->named_parameters(true)[k] : m32->named_buffers(true)[k]);
+  test::copy_weights(*m32, *m16);
   m16->to_dtype(torch::kBFloat16);
   auto prefix = torch::randn({1, cfg.latent_queries, cfg.width});
   const int64_t N = 12, P = prefix.size(1);
@@ -150,7 +150,7 @@ TEST(ModelKvCache, WidenedBf16ProductsAreAtLeastAsExactAsTheBf16Gemm) {
   TreeMeshGPT m32(cfg), m16(cfg);
   m32->eval(), m16->eval();
   torch::NoGradGuard ng;
-  for (auto& [k, v] : model_state(*m16)) v.copy_(m32->named_parameters(true).contains(k) ? m32->named_parameters(true)[k] : m32->named_buffers(true)[k]);
+  test::copy_weights(*m32, *m16);
   m16->to_dtype(torch::kBFloat16);
   auto points = torch::rand({1, cfg.input_points, 3}) - 0.5;
   const int64_t N = 12;
@@ -211,7 +211,7 @@ TEST(ModelDecodeState, TwoModelsInOneProcessAreIndependent) {
   TreeMeshGPT a(cfg), b(cfg);
   a->eval(), b->eval();
   torch::NoGradGuard ng;
-  for (auto& [k, v] : model_state(*b)) v.copy_(a->named_parameters(true).contains(k) ? a->named_parameters(true)[k] : a->named_buffers(true)[k]);
+  test::copy_weights(*a, *b);
   a->to_dtype(torch::kBFloat16);
   b->to_dtype(torch::kBFloat16);
   auto prefix = torch::randn({1, cfg.latent_queries, cfg.width}).to(torch::kBFloat16);

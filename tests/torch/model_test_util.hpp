@@ -25,6 +25,14 @@ class FastGemvScope {
   bool previous_;
 };
 
+// Every parameter and buffer of `from` into `to` (same config, same dtype), so that two models
+// start equal. [O(weights)]
+inline void copy_weights(TreeMeshGPTImpl& from, TreeMeshGPTImpl& to) {
+  torch::NoGradGuard ng;
+  auto params = from.named_parameters(true), buffers = from.named_buffers(true);
+  for (auto& [k, v] : model_state(to)) v.copy_(params.contains(k) ? params[k] : buffers[k]);
+}
+
 inline std::string model_fixture(const std::string& name) { return treemesh::test::fixtures_dir() + "/model/" + name; }
 
 inline nlohmann::json read_json(const std::string& path) {
