@@ -16,6 +16,8 @@ struct FullCommand {
 
 inline constexpr FullCommand kFullCommands[] = {
     {"generate", "generate meshes from point clouds or meshes' surfaces (default model if no --model)"},
+    {"complete", "complete a partial mesh: its faces kept exactly, the rest generated from the whole object's points"},
+    {"remesh", "regenerate a region of a mesh (--region faces or --box), keeping every other face exactly"},
     {"train", "Train a TreeMeshGPT model from a dataset (resumable; data-parallel via RANK/WORLD_SIZE)"},
     {"score", "teacher-forced loss and perplexity of meshes under a model (--by-target: what it has learned)"},
     {"bench decode", "decode tokens/s after a 2048-token prefix (random weights)"},

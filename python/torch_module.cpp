@@ -18,6 +18,8 @@
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/mesh/orient.hpp"
+#include "treemesh/mesh/region.hpp"
+#include "treemesh/model/complete.hpp"
 #include "treemesh/model/generate.hpp"
 #include "treemesh/model/model_weights.hpp"
 #include "treemesh/model/point_input.hpp"
@@ -63,6 +65,55 @@ std::shared_ptr<Cached> model_for(const std::string& spec, const std::string& dt
     slot = c;
   }
   return slot;
+}
+
+// V (#V by 3 numbers) and F (#F by 3 indices) as a checked Mesh (the GIL must be held).
+Mesh mesh_from(const py::handle& V, const py::handle& F) {
+  auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(V);
+  auto f = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(F);
+  if (!v || v.ndim() != 2 || v.shape(1) != 3) raise(PyExc_ValueError, "V must be a #V by 3 array");
+  if (!f || f.ndim() != 2 || f.shape(1) != 3) raise(PyExc_ValueError, "F must be a #F by 3 integer array");
+  Mesh m;
+  m.V.resize(size_t(v.shape(0)));
+  std::memcpy(m.V.data(), v.data(), m.V.size() * sizeof(Vec3));
+  for (py::ssize_t i = 0; i < f.shape(0); ++i) {
+    Face g;
+    for (int c = 0; c < 3; ++c) {
+      const int64_t x = f.at(i, c);
+      if (x < 0 || x >= int64_t(m.V.size()))
+        raise(PyExc_ValueError, "F[" + std::to_string(i) + "] uses vertex " + std::to_string(x) + ", outside 0.." +
+                                    std::to_string(int64_t(m.V.size()) - 1));
+      g[c] = int32_t(x);
+    }
+    m.F.push_back(g);
+  }
+  try {
+    validate(m);
+  } catch (const Error& e) {
+    raise(PyExc_ValueError, e.what());
+  }
+  return m;
+}
+
+// A completion's result for Python: (V, F, info). [O(V + F)]
+py::tuple completion_tuple(CompletionSample&& s) {
+  py::dict seam;
+  seam["open_edges"] = s.joined.seam.open_edges;
+  seam["joined"] = s.joined.seam.joined;
+  seam["still_open"] = s.joined.seam.still_open;
+  seam["misoriented"] = s.joined.seam.misoriented;
+  seam["non_manifold_edges"] = s.joined.seam.non_manifold;
+  seam["manifold"] = s.joined.seam.manifold();
+  py::dict info;
+  info["kept_faces"] = s.joined.kept_faces;
+  info["new_faces"] = s.joined.new_faces;
+  info["dropped_faces"] = s.joined.dropped_faces;
+  info["forced_steps"] = s.result.forced_steps;
+  info["steps"] = s.result.steps;
+  info["seconds"] = s.result.seconds;
+  info["stop_reason"] = s.result.stop_reason;
+  info["seam"] = seam;
+  return py::make_tuple(rows_to_numpy(std::move(s.joined.mesh.V)), rows_to_numpy(std::move(s.joined.mesh.F)), info);
 }
 
 struct Generated {
@@ -146,4 +197,91 @@ PYBIND11_MODULE(_torch, m) {
       py::arg("points"), py::arg("model"), py::arg("seed") = 0, py::arg("max_steps") = 0, py::arg("max_faces") = 0,
       py::arg("top_k") = -1, py::arg("greedy") = false, py::arg("dtype") = "bf16", py::arg("up") = "",
       py::arg("normalize") = true, py::arg("fix_normals") = true, py::arg("threads") = 0);
+
+  // complete(V, F, points, ...) and remesh(V, F, region, points, ...): model/complete.hpp.
+  m.def(
+      "complete",
+      [](const py::handle& V, const py::handle& F, const py::handle& points_obj, const py::handle& region_obj,
+         const std::string& model, uint64_t seed, int64_t samples, int64_t max_steps, int64_t max_faces, int top_k,
+         bool greedy, const std::string& dtype, const std::string& up, bool normalize, int threads) {
+        Mesh mesh = mesh_from(V, F);
+        const bool remesh = !region_obj.is_none();
+        std::vector<uint8_t> region;
+        if (remesh) {
+          auto r = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(region_obj);
+          if (!r || r.ndim() != 1) raise(PyExc_ValueError, "region must be a 1-D array of face indices");
+          region.assign(mesh.F.size(), 0);
+          for (py::ssize_t i = 0; i < r.shape(0); ++i) {
+            const int64_t f = r.at(i);
+            if (f < 0 || f >= int64_t(mesh.F.size()))
+              raise(PyExc_ValueError, "region[" + std::to_string(i) + "] = " + std::to_string(f) + " is not a face (" +
+                                          std::to_string(mesh.F.size()) + " faces)");
+            region[size_t(f)] = 1;
+          }
+        }
+        std::vector<Point3f> pts;
+        if (!points_obj.is_none()) {
+          auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(points_obj);
+          if (!a || a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) < 1)
+            raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array");
+          pts.resize(size_t(a.shape(0)));
+          std::memcpy(pts.data(), a.data(), pts.size() * sizeof(Point3f));
+          for (size_t i = 0; i < pts.size(); ++i)
+            for (float c : pts[i])
+              if (!std::isfinite(c)) raise(PyExc_ValueError, "points[" + std::to_string(i) + "] is not finite");
+        } else if (!remesh) {
+          raise(PyExc_ValueError, "complete needs the whole object's points");
+        }
+        if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
+          raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
+        if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
+        if (samples < 1 || samples > kDecodeBatchRows)
+          raise(PyExc_ValueError, "samples must be in 1.." + std::to_string(kDecodeBatchRows));
+        std::string message;
+        std::vector<CompletionSample> results;
+        {
+          py::gil_scoped_release release;
+          try {
+            if (threads > 0) init_torch_threads(threads);
+            auto cached = model_for(model, dtype);
+            std::lock_guard<std::mutex> lock(cached->run);
+            LoadedModel& lm = cached->loaded;
+            CompletionOptions opt;
+            opt.model_up = lm.config.up;
+            opt.input_up = up.empty() ? opt.model_up : parse_up_axis(up);
+            if (pts.empty()) {  // remesh without points: sampled on the whole mesh, as the CLI
+              PointInputOptions pin;
+              pin.seed = seed, pin.normalize = normalize, pin.points = lm.config.input_points;
+              pin.input_up = opt.input_up, pin.model_up = opt.model_up;
+              InputPoints in = prepare_mesh_points(mesh, pin);
+              pts = std::move(in.points);
+              opt.frame = in.frame;
+            } else {
+              turn_up(pts, opt.input_up, opt.model_up);
+              if (normalize) opt.frame = normalize_points_for_inference(pts);
+            }
+            auto t = torch::from_blob(pts.data(), {int64_t(pts.size()), 3}, torch::kFloat).clone();
+            GenerateOptions& g = opt.generate;
+            g.seed = seed;
+            g.samples = samples;
+            g.max_steps = max_steps;
+            g.max_faces = max_faces;
+            g.sampling.greedy = greedy;
+            if (top_k >= 0) g.sampling.top_k = top_k;
+            g.sampling.validate();
+            results = remesh ? remesh_region(*lm.model, mesh, region, t, opt) : complete_mesh(*lm.model, mesh, t, opt);
+          } catch (const Error& e) {
+            message = e.what();
+          }
+        }
+        if (!message.empty()) raise(PyExc_ValueError, message);
+        if (samples == 1) return py::object(completion_tuple(std::move(results.front())));
+        py::list all;
+        for (CompletionSample& r : results) all.append(completion_tuple(std::move(r)));
+        return py::object(all);
+      },
+      py::arg("V"), py::arg("F"), py::arg("points"), py::arg("region"), py::arg("model"), py::arg("seed") = 0,
+      py::arg("samples") = 1, py::arg("max_steps") = 0, py::arg("max_faces") = 0, py::arg("top_k") = -1,
+      py::arg("greedy") = false, py::arg("dtype") = "bf16", py::arg("up") = "", py::arg("normalize") = true,
+      py::arg("threads") = 0);
 }

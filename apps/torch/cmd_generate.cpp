@@ -36,13 +36,6 @@ namespace fs = std::filesystem;
 namespace treemesh::cli {
 namespace {
 
-std::atomic<int> g_signal{0};  // the signal that asked us to stop (0: none)
-std::atomic<bool> g_interrupt{false};
-extern "C" void on_stop_signal(int sig) {
-  g_signal.store(sig);
-  g_interrupt.store(true);
-}
-
 struct GenerateArgs {
   std::vector<std::string> inputs;
   std::string output, save_points, version, up;
@@ -251,20 +244,10 @@ int run_generate(GenerateArgs a) {
   pin.points = a.points > 0 ? a.points : (pin.sampling == PointSampling::Fps ? 4096 : loaded.config.input_points);
 
   const bool tty = ::isatty(STDERR_FILENO) == 1;
-  g_signal.store(0);
-  g_interrupt.store(false);
-  struct sigaction act {}, old_int{}, old_term{};
-  act.sa_handler = on_stop_signal;
-  sigemptyset(&act.sa_mask);
-  sigaction(SIGINT, &act, &old_int);
-  sigaction(SIGTERM, &act, &old_term);
-  struct Restore {
-    struct sigaction i, t;
-    ~Restore() { sigaction(SIGINT, &i, nullptr), sigaction(SIGTERM, &t, nullptr); }
-  } restore{old_int, old_term};
+  StopSignals signals;
 
   int failures = 0;
-  for (size_t j = 0; j < jobs.size() && !g_interrupt.load(); ++j) {
+  for (size_t j = 0; j < jobs.size() && !signals.stopped(); ++j) {
     const Job& job = jobs[j];
     if (jobs.size() > 1 && !a.quiet) std::fprintf(stderr, "[%zu/%zu] %s\n", j + 1, jobs.size(), job.input.c_str());
     InputPoints in = prepare_input_points(job.input, pin);
@@ -281,33 +264,10 @@ int run_generate(GenerateArgs a) {
     opt.max_faces = a.max_faces;
     opt.max_steps = a.max_steps;
     opt.reference_resampling = a.reference_resampling;
-    opt.interrupt = &g_interrupt;
+    opt.interrupt = signals.interrupt();
     std::string trace;
     if (!a.trace.empty()) opt.trace = [&trace](const TraceStep& t) { trace += trace_line(t); };
-    auto last_line = std::chrono::steady_clock::now();
-    bool first_face_shown = false;
-    if (!a.quiet)
-      opt.progress = [tty, &last_line, &first_face_shown, samples = opt.samples](const GenerateProgress& p) {
-        // On a terminal: one line redrawn in place. On a pipe or file: a line when the first
-        // face is made (decoding runs: what a log reader or a supervising script waits for),
-        // then a line every 5 s.
-        if (!tty) {
-          auto now = std::chrono::steady_clock::now();
-          if (!first_face_shown) {
-            if (p.faces == 0) return;
-            first_face_shown = true;
-          } else if (now - last_line < std::chrono::seconds(5)) {
-            return;
-          }
-          last_line = now;
-        }
-        const std::string running =
-            samples > 1 ? fmt::format(" | {} of {} samples running", p.running, samples) : std::string();
-        std::fprintf(stderr, "%sfaces %lld | steps %lld | %.1f tokens/s | stack %lld | components %lld%s%s",
-                     tty ? "\r" : "", (long long)p.faces, (long long)p.steps, p.tokens_per_second,
-                     (long long)p.stack_depth, (long long)p.components, running.c_str(), tty ? "   " : "\n");
-        std::fflush(stderr);
-      };
+    if (!a.quiet) opt.progress = progress_printer(opt.samples);
     std::vector<GenerateResult> results = generate_meshes(*loaded.model, points, opt);
     if (!a.quiet && tty) std::fprintf(stderr, "\n");
     if (!a.trace.empty()) write_file_atomic(a.trace, trace);
@@ -395,7 +355,7 @@ int run_generate(GenerateArgs a) {
     }
     std::fflush(stdout);
   }
-  if (int sig = g_signal.load(); sig != 0) return 128 + sig;  // 130 for SIGINT, 143 for SIGTERM
+  if (int code = signals.code(); code != 0) return code;  // 130 for SIGINT, 143 for SIGTERM
   if (failures > 0) {
     if (jobs.size() == 1) return 1;
     std::fprintf(stderr, "treemesh: error: %d of %zu inputs generated no faces\n", failures, jobs.size());
@@ -447,23 +407,7 @@ const bool registered = add_command(
                "generate(pc) does; the model expects coordinates in [-0.5, 0.5]");
   sub.add_flag("--keep-frame", a->keep_frame,
                "map the result back to the input's coordinates (default: the model's normalized frame)");
-  // Sampling. CLI11 runs option callbacks in the order they are added, so --paper (which
-  // replaces the whole SamplingParams) is added first and the options below refine it,
-  // wherever they stand on the command line.
-  sub.add_flag_callback("--paper", [a] { a->sampler = SamplingParams::paper(); },
-                        "paper settings: top-k 5, pop temperatures 1 / 0.4 / 0.2 at stack 10 / 30");
-  sub.add_option("--top-k", a->sampler.top_k, "z, y and x draw from their k largest logits (0: all)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub.add_option_function<double>(
-         "--temperature", [a](double t) { a->sampler.temperature = TemperatureSchedule::constant(t); },
-         "one temperature at every step (default: 1 at component starts, 0.7 / 0.5 / 0.2 at pops by stack "
-         "depth < 10 / < 100 / more)")
-      ->check(CLI::PositiveNumber);
-  sub.add_option("--n-eos", a->sampler.eos_bias_per_component, "EOS logit bias added per new component")
-      ->capture_default_str();
-  sub.add_flag("--greedy", a->sampler.greedy, "argmax decoding (no sampling)");
-  sub.add_flag("--ignore-eos", a->sampler.ignore_eos, "never end by EOS: run to --max-steps / --max-faces");
+  add_sampling_options(sub, a->sampler);
   sub.add_flag("--no-fix-normals", a->no_fix_normals,
                "keep the generated winding (default: make it consistent, then outward, as the reference)");
   sub.add_option("--samples", a->samples,

@@ -3,9 +3,14 @@
 
 #include "treemesh/model/treemeshgpt.hpp"
 
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
 #include <string>
 
+
+#include <fmt/format.h>
 
 #include "treemesh/error.hpp"
 #include "treemesh/model/device.hpp"
@@ -17,6 +22,82 @@ CLI::Option* add_threads_option(CLI::App& sub, int& threads) {
   return sub.add_option("--threads", threads, "LibTorch threads (0: $TREEMESH_THREADS, else every core)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+}
+
+namespace {
+std::atomic<int> g_signal{0};
+std::atomic<bool> g_interrupt{false};
+extern "C" void on_stop_signal(int sig) {
+  g_signal.store(sig);
+  g_interrupt.store(true);
+}
+}  // namespace
+
+StopSignals::StopSignals() {
+  g_signal.store(0);
+  g_interrupt.store(false);
+  struct sigaction act {};
+  act.sa_handler = on_stop_signal;
+  sigemptyset(&act.sa_mask);
+  sigaction(SIGINT, &act, &old_int_);
+  sigaction(SIGTERM, &act, &old_term_);
+}
+
+StopSignals::~StopSignals() {
+  sigaction(SIGINT, &old_int_, nullptr);
+  sigaction(SIGTERM, &old_term_, nullptr);
+}
+
+const std::atomic<bool>* StopSignals::interrupt() const { return &g_interrupt; }
+
+int StopSignals::code() const {
+  const int sig = g_signal.load();
+  return sig != 0 ? 128 + sig : 0;
+}
+
+std::function<void(const GenerateProgress&)> progress_printer(int64_t samples) {
+  const bool tty = ::isatty(STDERR_FILENO) == 1;
+  auto last_line = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  auto first_face_shown = std::make_shared<bool>(false);
+  return [tty, last_line, first_face_shown, samples](const GenerateProgress& p) {
+    if (!tty) {
+      auto now = std::chrono::steady_clock::now();
+      if (!*first_face_shown) {
+        if (p.faces == 0) return;
+        *first_face_shown = true;
+      } else if (now - *last_line < std::chrono::seconds(5)) {
+        return;
+      }
+      *last_line = now;
+    }
+    const std::string running =
+        samples > 1 ? fmt::format(" | {} of {} samples running", p.running, samples) : std::string();
+    std::fprintf(stderr, "%sfaces %lld | steps %lld | %.1f tokens/s | stack %lld | components %lld%s%s", tty ? "\r" : "",
+                 (long long)p.faces, (long long)p.steps, p.tokens_per_second, (long long)p.stack_depth,
+                 (long long)p.components, running.c_str(), tty ? "   " : "\n");
+    std::fflush(stderr);
+  };
+}
+
+void add_sampling_options(CLI::App& sub, SamplingParams& sampler) {
+  SamplingParams* s = &sampler;
+  // Sampling. CLI11 runs option callbacks in the order they are added, so --paper (which
+  // replaces the whole SamplingParams) is added first and the options below refine it,
+  // wherever they stand on the command line.
+  sub.add_flag_callback("--paper", [s] { *s = SamplingParams::paper(); },
+                        "paper settings: top-k 5, pop temperatures 1 / 0.4 / 0.2 at stack 10 / 30");
+  sub.add_option("--top-k", s->top_k, "z, y and x draw from their k largest logits (0: all)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub.add_option_function<double>(
+         "--temperature", [s](double t) { s->temperature = TemperatureSchedule::constant(t); },
+         "one temperature at every step (default: 1 at component starts, 0.7 / 0.5 / 0.2 at pops by stack "
+         "depth < 10 / < 100 / more)")
+      ->check(CLI::PositiveNumber);
+  sub.add_option("--n-eos", s->eos_bias_per_component, "EOS logit bias added per new component")
+      ->capture_default_str();
+  sub.add_flag("--greedy", s->greedy, "argmax decoding (no sampling)");
+  sub.add_flag("--ignore-eos", s->ignore_eos, "never end by EOS: run to --max-steps / --max-faces");
 }
 
 void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& default_dtype) {

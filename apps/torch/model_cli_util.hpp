@@ -1,5 +1,8 @@
 #pragma once
 // Options shared by the model subcommands: --model, --device, --dtype, --threads.
+#include <atomic>
+#include <csignal>
+#include <functional>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -7,6 +10,8 @@
 
 #include "treemesh/model/device.hpp"  // parse_device
 #include "treemesh/model/model_weights.hpp"
+#include "treemesh/model/sampler.hpp"
+#include "treemesh/model/generate.hpp"
 
 namespace treemesh::cli {
 
@@ -21,6 +26,31 @@ struct ModelArgs {
 CLI::Option* add_threads_option(CLI::App& sub, int& threads);
 
 void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& default_dtype);
+
+// The sampling options of generate, complete and remesh (--paper, --top-k, --temperature,
+// --n-eos, --greedy, --ignore-eos), written into `s` (which must outlive parsing).
+void add_sampling_options(CLI::App& sub, SamplingParams& s);
+
+// SIGINT / SIGTERM while a generation runs: they set interrupt() (generation stops and keeps
+// what it has) and code() gives the exit status they ask for (130 / 143; 0 for none). The
+// previous handlers come back when this goes. One at a time per process.
+class StopSignals {
+ public:
+  StopSignals();
+  ~StopSignals();
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  const std::atomic<bool>* interrupt() const;
+  bool stopped() const { return interrupt()->load(); }
+  int code() const;
+
+ private:
+  struct sigaction old_int_{}, old_term_{};
+};
+
+// generate's progress line on stderr: redrawn in place on a terminal; on a pipe, a line when
+// the first face is made (what a supervising script waits for), then one every 5 s. [O(1)]
+std::function<void(const GenerateProgress&)> progress_printer(int64_t samples);
 
 // Resolves --model (install_paths.hpp: resolve_model), prints the chosen file and how it was
 // chosen to stderr once ("model: PATH (installed default)") unless quiet, sets the threads

@@ -215,6 +215,33 @@ def test_generate_with_the_tiny_model(tmp_path):
     assert os.path.isfile(path) and source in ("installed default", "source tree default", "$TREEMESH_MODEL")
 
 
+def test_complete_and_remesh_keep_the_given_faces():
+    # Random weights: what is checked is what complete() and remesh() promise whatever the
+    # model draws: the given faces first and exactly, every sample, the seam, clear errors.
+    V, F = treemesh.read_mesh(NUT)
+    upper = V[F].mean(axis=1)[:, 2] > (V[:, 2].min() + V[:, 2].max()) / 2
+    used = np.unique(F[upper])
+    remap = -np.ones(len(V), dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    hV, hF = V[used], remap[F[upper]].astype(np.int32)
+    P = treemesh.sample_points(V, F, 1024, seed=0).astype(np.float32)
+    model = "random:tiny:5"
+    cV, cF, info = treemesh.complete(hV, hF, P, model=model, max_steps=600, dtype="fp32", threads=1)
+    assert info["kept_faces"] == len(hF) and info["forced_steps"] > 2 * len(hF)
+    assert len(cF) == len(hF) + info["new_faces"] and set(info["seam"]) >= {"open_edges", "joined", "manifold"}
+    assert np.array_equal(cV[cF[:len(hF)]], hV[hF])
+    both = treemesh.complete(hV, hF, P, model=model, samples=2, max_steps=600, dtype="fp32", threads=1)
+    assert len(both) == 2 and np.array_equal(both[0][0], cV) and np.array_equal(both[0][1], cF)
+    region = np.nonzero(upper)[0]
+    rV, rF, rinfo = treemesh.remesh(V, F, region, model=model, max_steps=600, dtype="fp32", threads=1)
+    kept = F[~upper]
+    assert rinfo["kept_faces"] == len(kept) and np.array_equal(rV[rF[:len(kept)]], V[kept])
+    with pytest.raises(ValueError, match="partial mesh"):
+        treemesh.complete(hV, np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [1, 0, 5]], dtype=np.int32), P, model=model)
+    with pytest.raises(ValueError, match="not a face"):
+        treemesh.remesh(V, F, [len(F)], model=model)
+
+
 def test_generate_int8_equals_an_int8_weights_file(tmp_path):
     # dtype="int8" quantizes the bundled model at load; the file convert-weights --dtype int8
     # writes decodes the same numbers as stored (in bf16, its default), so the meshes match.

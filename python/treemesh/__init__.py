@@ -23,7 +23,7 @@ from ._core import (  # noqa: F401  (the public API)
 
 __all__ = [
     "read_mesh", "write_mesh", "prepare", "tokenize", "detokenize", "sample_points",
-    "chamfer", "normal_consistency", "evaluate", "generate", "default_model", "STOP", "EOS",
+    "chamfer", "normal_consistency", "evaluate", "generate", "complete", "remesh", "default_model", "STOP", "EOS",
 ]
 
 
@@ -72,3 +72,42 @@ def generate(points, model=None, seed=0, max_steps=0, max_faces=0, top_k=None, g
     return _torch.generate(points, str(model), seed=seed, max_steps=max_steps, max_faces=max_faces,
                            top_k=-1 if top_k is None else top_k, greedy=greedy, dtype=dtype,
                            up=up or "", normalize=normalize, fix_normals=fix_normals, threads=threads)
+
+
+def complete(V, F, points, model=None, seed=0, samples=1, max_steps=0, max_faces=0, top_k=None, greedy=False,
+             dtype="bf16", up=None, normalize=True, threads=0):
+    """Completes a partial mesh (V #V by 3, F #F by 3) from the whole object's points.
+
+    The partial's faces are kept exactly: its tree sequence is forced through the decoder and
+    generation goes on from the state it leaves (docs/complete.md). The partial must be in the
+    points' frame; both are normalized together (by the points' bounding box) unless
+    normalize=False. max_steps and max_faces count the partial's steps and faces too.
+
+    Returns (V, F, info), V and F starting with the partial's own, info holding kept_faces,
+    new_faces, dropped_faces, forced_steps, steps, seconds, stop_reason and seam (open_edges,
+    joined, still_open, misoriented, non_manifold_edges, manifold); with samples > 1, a list of
+    such tuples (seeds seed..seed+samples-1). Raises ValueError for a partial that cannot be
+    tokenized or does not fit the model.
+    """
+    _torch = _torch_module()
+    if model is None:
+        model = default_model()[0]
+    return _torch.complete(V, F, points, None, str(model), seed=seed, samples=samples, max_steps=max_steps,
+                           max_faces=max_faces, top_k=-1 if top_k is None else top_k, greedy=greedy, dtype=dtype,
+                           up=up or "", normalize=normalize, threads=threads)
+
+
+def remesh(V, F, region, points=None, model=None, seed=0, samples=1, max_steps=0, max_faces=0, top_k=None,
+           greedy=False, dtype="bf16", up=None, normalize=True, threads=0):
+    """Regenerates the faces `region` (face indices) of a mesh, keeping every other face exactly.
+
+    The rest of the mesh is completed (as complete()) conditioned on `points`, by default
+    points sampled on the whole mesh, and of the new faces those nearer the removed region than
+    the kept surface are kept. Returns what complete() returns.
+    """
+    _torch = _torch_module()
+    if model is None:
+        model = default_model()[0]
+    return _torch.complete(V, F, points, region, str(model), seed=seed, samples=samples, max_steps=max_steps,
+                           max_faces=max_faces, top_k=-1 if top_k is None else top_k, greedy=greedy, dtype=dtype,
+                           up=up or "", normalize=normalize, threads=threads)

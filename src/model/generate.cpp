@@ -100,6 +100,9 @@ class Sequence {
   // to finish_rerun. [O(head weights) per draw]
   Next finish_step(const torch::Tensor& h, Sampled first);
   Next finish_rerun(const torch::Tensor& h);
+  // Replays a completion's forced targets: the decoder, vertices, faces, components and EOS
+  // bias they leave, as if this sample had drawn them (their steps are not traced). [O(prefix)]
+  void force(const ForcedPrefix& p);
   // Ends the sample: its faces and counts. [O(faces)]
   GenerateResult finish();
   size_t faces() const { return dec_.faces().size(); }
@@ -165,6 +168,24 @@ bool Sequence::begin_step(int64_t step) {
     trace_.kind = int(kind), trace_.u = in[0], trace_.v = in[1];
   }
   return true;
+}
+
+void Sequence::force(const ForcedPrefix& p) {
+  res_.mesh.V = p.mesh.V;
+  for (size_t i = 0; i < p.mesh.V.size(); ++i) vertex_of_position_.emplace(position_key(p.mesh.V[i], sh_.Q), int32_t(i));
+  for (int32_t t : p.sequence.targets) {
+    if (dec_.phase() == TreeDecoder::Phase::ExpectA) {  // the component bookkeeping of begin_step
+      if (components_started_ > 0) eos_bias_ += sh_.sp.eos_bias_per_component, first_component_ = false;
+      ++components_started_;
+    }
+    const size_t faces_before = dec_.faces().size();
+    if (!dec_.push(t)) fail("completion: the forced prefix is not a tree sequence: {}", dec_.error());
+    res_.targets.push_back(t);
+    for (size_t f = faces_before; f < dec_.faces().size(); ++f) face_keys_.insert(cyclic_key(dec_.faces()[f]));
+  }
+  res_.forced_steps = p.sequence.size();
+  res_.forced_faces = int64_t(dec_.faces().size());
+  res_.steps = res_.forced_steps;
 }
 
 DrawContext Sequence::draw_context(TreeDecoder::Phase phase) const {
@@ -323,10 +344,14 @@ class Generation {
   std::vector<Sampled> draw_batch(const std::vector<Sequence*>& batch, const torch::Tensor& h);
   void report(int64_t steps) const;
   double elapsed() const { return sh_.elapsed(); }
+  // A completion's forced positions through the decoder into the shared cache slots after the
+  // point prefix, in a few batched passes. [O(depth L (D^2 + (P + L) D))]
+  void force_prefix(const ForcedPrefix& p);
 
   Shared sh_;
   std::vector<Sequence> seqs_;
   int64_t tokens_ = 0;
+  int64_t first_step_ = 0;  // the forced steps of a completion come before
 };
 
 Generation::Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, const GenerateOptions& opt)
@@ -339,14 +364,47 @@ Generation::Generation(TreeMeshGPTImpl& model, const torch::Tensor& points, cons
   // the prefix once, for every sample
   auto prefix = model.prefix_from_latents(model.encode_points(points.unsqueeze(0).to(sh_.dev)));
   sh_.prefix_len = prefix.size(1);
+  const ForcedPrefix* forced = opt.prefix;
+  first_step_ = forced ? forced->sequence.size() : 0;
+  if (forced && first_step_ >= sh_.max_steps)
+    fail("completion: the partial mesh's sequence has {} positions, which leaves no room under the {} decoder "
+         "positions allowed ({})", first_step_, sh_.max_steps, opt.max_steps > 0 ? "--max-steps" : "the model's limit");
   // the reference's re-runs take a slot each, at most one per step (slots never touched cost
   // no memory)
   const int64_t steps_slots = sh_.max_steps * (opt.reference_resampling ? 2 : 1);
   sh_.cache.allocate(cfg.depth, cfg.heads, cfg.head_dim, sh_.prefix_len + steps_slots,
                      torch::TensorOptions().dtype(model.dtype_probe().scalar_type()).device(sh_.dev), opt.samples,
-                     sh_.prefix_len);
+                     sh_.prefix_len + first_step_);
   model.decoder->prefill(sh_.cache, prefix);
-  for (int64_t k = 0; k < opt.samples; ++k) seqs_.emplace_back(sh_, k);
+  if (forced) force_prefix(*forced);
+  for (int64_t k = 0; k < opt.samples; ++k) {
+    seqs_.emplace_back(sh_, k);
+    if (forced) seqs_.back().force(*forced);
+  }
+}
+
+void Generation::force_prefix(const ForcedPrefix& p) {
+  const int64_t L = p.sequence.size();
+  auto kind = torch::empty({1, L}, sh_.i64), u = torch::zeros({1, L, 3}, sh_.i64), v = torch::zeros({1, L, 3}, sh_.i64);
+  auto* kp = kind.data_ptr<int64_t>();
+  auto* up = u.data_ptr<int64_t>();
+  auto* vp = v.data_ptr<int64_t>();
+  for (int64_t i = 0; i < L; ++i) {
+    const EdgeIn& in = p.sequence.inputs[size_t(i)];
+    kp[i] = int64_t(in[0] < 0 ? InputKind::Sos : in[1] < 0 ? InputKind::Sos2 : InputKind::Edge);
+    for (int c = 0; c < 3; ++c) {
+      if (in[0] >= 0) up[3 * i + c] = p.mesh.V[size_t(in[0])][c];
+      if (in[1] >= 0) vp[3 * i + c] = p.mesh.V[size_t(in[1])][c];
+    }
+  }
+  // in chunks, so that a chunk's scores over the cache stay small ([heads, chunk, slots])
+  constexpr int64_t kChunk = 256;
+  for (int64_t s = 0; s < L; s += kChunk) {
+    const int64_t n = std::min(kChunk, L - s);
+    auto emb = sh_.model.embed_inputs(kind.narrow(1, s, n).to(sh_.dev), u.narrow(1, s, n).to(sh_.dev),
+                                      v.narrow(1, s, n).to(sh_.dev), torch::arange(s, s + n, sh_.i64).to(sh_.dev));
+    sh_.model.decoder->step(sh_.cache, emb, sh_.prefix_len + s);
+  }
 }
 
 std::vector<Sampled> Generation::draw_batch(const std::vector<Sequence*>& batch, const torch::Tensor& h) {
@@ -395,7 +453,7 @@ void Generation::report(int64_t steps) const {
 
 std::vector<GenerateResult> Generation::run() {
   double last_report = 0;
-  int64_t step = 0;
+  int64_t step = first_step_;
   for (;; ++step) {
     std::vector<Sequence*> batch;
     for (Sequence& s : seqs_)

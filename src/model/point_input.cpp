@@ -58,7 +58,12 @@ InputPoints prepare_input_points(const std::string& path, const PointInputOption
     if (opt.normalize) in.frame = normalize_points_for_inference(pts);
     return in;
   }
-  Mesh m = read_mesh(path);
+  return prepare_mesh_points(read_mesh(path), opt);
+}
+
+InputPoints prepare_mesh_points(Mesh m, const PointInputOptions& opt) {
+  InputPoints in;
+  std::vector<Point3f>& pts = in.points;
   in.input_faces = int64_t(m.F.size());
   turn_up(m, opt.input_up, opt.model_up);
   if (opt.normalize) in.frame = normalize(m, NormalizeMode::Inference);  // the reference normalizes before decimating

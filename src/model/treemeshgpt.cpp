@@ -359,8 +359,8 @@ void DecoderImpl::prefill(KVCache& cache, const torch::Tensor& prefix) {
   const int64_t P = prefix.size(1);
   if (prefix.size(0) != 1) fail("KV cache prefill: batch must be 1, got {}", prefix.size(0));
   if (P > cache.capacity) fail("KV cache prefill: prefix {} exceeds capacity {}", P, cache.capacity);
-  if (cache.batch > 1 && P != cache.shared_prefix)
-    fail("KV cache prefill: prefix {} is not the {} slots the batch shares", P, cache.shared_prefix);
+  if (cache.batch > 1 && P > cache.shared_prefix)
+    fail("KV cache prefill: prefix {} is more than the {} slots the batch shares", P, cache.shared_prefix);
   cache.prefix_len = P;
   // every prefix position sees the whole prefix (no mask), and nothing reads the outputs
   run_layers(prefix, {}, &cache, 0, 0, nullptr, /*need_output=*/false);

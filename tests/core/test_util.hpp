@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "treemesh/mesh/mesh.hpp"
+#include "treemesh/mesh/quantize.hpp"
 #include "primitives.hpp"
 
 namespace treemesh::test {
@@ -42,6 +43,22 @@ inline std::multiset<PositionFace> position_faces(const std::vector<IVec3>& V, c
   std::multiset<PositionFace> s;
   for (auto& f : F) s.insert(position_face(V, f));
   return s;
+}
+
+// The faces of `m` (normalized) that land on the `bits` grid on one of `faces` (over grid
+// vertices V, same winding), in m's own corner order: a partial mesh of exactly those faces,
+// which tokenizes as the whole does (the tokenizer's face order depends on how each face's
+// corners are listed, so a face rewritten from grid ids would sort elsewhere). [O(F log F)]
+inline Mesh faces_landing_on(const Mesh& m, int bits, const std::vector<IVec3>& V, const std::vector<Face>& faces) {
+  const std::multiset<PositionFace> wanted = position_faces(V, faces);
+  Mesh out;
+  out.V = m.V;
+  for (const Face& f : m.F) {
+    std::vector<IVec3> grid;
+    for (int32_t c : f) grid.push_back({quantize_coord(m.V[c][0], bits), quantize_coord(m.V[c][1], bits), quantize_coord(m.V[c][2], bits)});
+    if (wanted.count(position_face(grid, {0, 1, 2}))) out.F.push_back(f);
+  }
+  return out;
 }
 
 // Runs a shell command, returns exit status; stdout+stderr go to *output.

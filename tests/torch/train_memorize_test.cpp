@@ -2,6 +2,9 @@
 // fixtures) memorizes them, and greedy generation from each mesh's point cloud gives back
 // exactly that mesh's faces. This ties together the tokenizer, the training forward, the
 // trainer, generation and detokenization: any disagreement between them fails here.
+// The same model then completes each mesh from half of it (`treemesh complete`, the faces of
+// the first half of its sequence): the forced prefix, the tree state it leaves and the join
+// must give back exactly the whole mesh, for every sample of --samples 2.
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -12,10 +15,15 @@
 
 #include <fstream>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "core/test_util.hpp"
+#include "treemesh/data/augment.hpp"
 #include "treemesh/data/training_sample.hpp"
+#include "treemesh/error.hpp"
+#include "treemesh/token/completion.hpp"
+#include "treemesh/mesh/formats/point_cloud.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/model/model_weights.hpp"
 #include "treemesh/mesh/quantize.hpp"
@@ -90,6 +98,55 @@ TEST(TrainMemorize, GreedyGenerationReproducesTrainedMeshes) {
     EXPECT_EQ(g.stop_reason, "eos") << source->name(i);
     EXPECT_EQ(test::position_faces(g.mesh.V, g.mesh.F), test::position_faces(s.vertices, truth_faces))
         << source->name(i) << ": generated " << g.mesh.F.size() << " faces, mesh has " << truth_faces.size();
+
+    // Completion from the faces of the first half of the sequence, through the CLI: the
+    // source mesh's own faces (in its corner order, which the tokenizer's face order depends
+    // on) that the first k targets emit, k right after a face near the middle whose partial
+    // is tokenizable (a cut can leave a bowtie vertex, which the tokenizer refuses).
+    Mesh normalized = source->load(i);
+    apply_augmentation(normalized, AugmentDraw{});  // what prepare_sample does without augmentation
+    ASSERT_EQ(quantize_and_clean(normalized, so.bits).V, s.vertices);
+    Mesh partial;
+    for (double fraction : {0.5, 0.45, 0.55, 0.4, 0.6, 0.35, 0.65}) {
+      TreeDecoder half;
+      int64_t k = 0;
+      const size_t want = size_t(double(truth_faces.size()) * fraction);
+      while (half.faces().size() < want) ASSERT_TRUE(half.push(s.sequence.targets[size_t(k++)]));
+      Mesh p = test::faces_landing_on(normalized, so.bits, s.vertices, half.faces());
+      try {
+        if (completion_prefix(p, so.bits).sequence.size() != k) continue;
+      } catch (const Error&) {
+        continue;
+      }
+      partial = std::move(p);
+      break;
+    }
+    ASSERT_GT(partial.F.size(), 0u) << source->name(i) << ": no cut near the middle gives a tokenizable partial";
+    ASSERT_LT(partial.F.size(), truth_faces.size());
+    const std::string stem = out + "_" + std::to_string(i), partial_file = stem + "_half.obj",
+                      points_file = stem + "_points.xyz", completed = stem + "_done.obj";
+    write_mesh(partial, partial_file);
+    std::string xyz;
+    for (const auto& p : s.points) xyz += fmt::format("{:.9g} {:.9g} {:.9g}\n", p[0], p[1], p[2]);
+    write_file_atomic(points_file, xyz);
+    ASSERT_EQ(cli(fmt::format("complete {} --points {} -o {} --model {} --dtype fp32 --greedy --no-normalize "
+                              "--point-count {} --samples 2 -q",
+                              partial_file, points_file, completed, weights, s.points.size())),
+              0);
+    for (int sample = 0; sample < 2; ++sample) {
+      const Mesh done = read_mesh(stem + "_done_" + std::to_string(sample) + ".obj");
+      std::vector<IVec3> grid;
+      for (const Vec3& v : done.V)
+        grid.push_back({quantize_coord(v[0], so.bits), quantize_coord(v[1], so.bits), quantize_coord(v[2], so.bits)});
+      // as sets: two faces of the source mesh may land on one grid face (both are kept as given)
+      const auto got = test::position_faces(grid, done.F), want = test::position_faces(s.vertices, truth_faces);
+      EXPECT_EQ(std::set<test::PositionFace>(got.begin(), got.end()), std::set<test::PositionFace>(want.begin(), want.end()))
+          << source->name(i) << " completed from " << partial.F.size() << " of " << truth_faces.size()
+          << " faces (sample " << sample << "): " << done.F.size() << " faces";
+      fs::remove(stem + "_done_" + std::to_string(sample) + ".obj");
+    }
+    fs::remove(partial_file);
+    fs::remove(points_file);
   }
   fs::remove_all(out);
   fs::remove(cfg);

@@ -13,6 +13,7 @@
 #include "treemesh/mesh/mesh.hpp"
 #include "treemesh/model/sampler.hpp"
 #include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/token/completion.hpp"
 
 namespace treemesh {
 
@@ -49,6 +50,12 @@ struct GenerateOptions {
   // again on the cache that holds it already and re-draws from that hidden state, and the
   // cache keeps both entries (docs/model.md).
   bool reference_resampling = false;
+  // Completion (token/completion.hpp): these positions are forced for every sample, through the
+  // decoder in one batched pass after the point prefix (cached once for all samples), and
+  // each sample's tree state, vertices, faces and per-component EOS bias are the ones they
+  // leave; generation goes on from there. max_steps and max_faces count the forced steps and
+  // faces too. Must outlive the call.
+  const ForcedPrefix* prefix = nullptr;
   std::function<void(const GenerateProgress&)> progress;  // called about twice a second
   std::function<void(const TraceStep&)> trace;            // called after every step
   const std::atomic<bool>* interrupt = nullptr;           // set -> stop, keep what exists
@@ -58,6 +65,7 @@ struct GenerateResult {
   QuantMesh mesh;                 // vertices as predicted (unique grid positions), raw faces
   std::vector<int32_t> targets;   // every accepted target (vertex id, kStop, kEos)
   int64_t steps = 0;
+  int64_t forced_steps = 0, forced_faces = 0;  // of a completion: the prefix's (in steps, mesh.F)
   bool eos = false, interrupted = false;
   std::string stop_reason;        // "eos", "max-steps", "max-faces", "interrupted", ...
   double seconds = 0;

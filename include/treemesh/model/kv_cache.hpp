@@ -25,7 +25,8 @@ struct KVCache {
   // numbers), otherwise fp32. Attention arithmetic is fp32 either way. Options give the
   // device. [O(capacity)]
   // batch > 1 sequences of capacity_slots each share their first `shared_prefix_slots`
-  // slots (the prefill must then write exactly that many). [O(capacity * batch)]
+  // slots (the prefill, and a completion's forced steps after it, write them once, as sequence 0's).
+  // [O(capacity * batch)]
   void allocate(int64_t layers, int64_t heads, int64_t head_dim, int64_t capacity_slots,
                 torch::TensorOptions options, int64_t sequences = 1, int64_t shared_prefix_slots = 0);
   // Rows between two sequences' step slots. [O(1)]

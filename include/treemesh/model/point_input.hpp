@@ -48,5 +48,7 @@ struct InputPoints {
 
 // The whole input preparation of `treemesh generate`. [O(file + points)]
 InputPoints prepare_input_points(const std::string& path, const PointInputOptions& opt);
+// The same for a mesh in memory (as read): turned, normalized, decimated, sampled. [O(F + points)]
+InputPoints prepare_mesh_points(Mesh m, const PointInputOptions& opt);
 
 }  // namespace treemesh
