@@ -168,10 +168,12 @@ int run_completion(CompleteArgs a, bool remesh) {
                   "non-manifold edges%s\n",
                   (long long)j.seam.joined, (long long)j.seam.open_edges, (long long)j.seam.still_open,
                   (long long)j.seam.misoriented, (long long)j.seam.non_manifold,
-                  j.seam.manifold() ? "" : " (the join is not manifold)");
+                  j.seam.manifold() ? "" : " (not manifold)");
     }
     if (!j.seam.manifold() && !a.quiet)
-      std::fprintf(stderr, "treemesh: warning: %s: the seam is not manifold (%lld flipped, %lld non-manifold edges)\n",
+      std::fprintf(stderr,
+                   "treemesh: warning: %s: the result is not manifold (%lld seam edges joined with flipped winding, "
+                   "%lld edges with three or more faces)\n",
                    path.c_str(), (long long)j.seam.misoriented, (long long)j.seam.non_manifold);
   }
   std::fflush(stdout);

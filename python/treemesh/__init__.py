@@ -53,12 +53,22 @@ def default_model():
     return _torch_module().resolve_model("")
 
 
+def _model_path(model):
+    """The weights file for `model` as the CLI's --model resolves it: None is the default
+    model, 7bit / 9bit / an address / hf:ORG/REPO/FILE are fetched once into the model folder
+    ($TREEMESH_MODEL_DIR), anything else (a file, random:PRESET) is used as given."""
+    if model is None:
+        return default_model()[0]
+    return _torch_module().resolve_model(str(model))[0]
+
+
 def generate(points, model=None, seed=0, max_steps=0, max_faces=0, top_k=None, greedy=False,
              dtype="bf16", up=None, normalize=True, fix_normals=True, threads=0):
     """Generates a mesh from a point cloud (points: float #points by 3).
 
-    model: a weights file (.tmw, .safetensors, .pt), "random:PRESET[:SEED]", or None for the
-    default model (default_model()). The points are turned from `up` ("y" or "z"; default:
+    model: a weights file (.tmw, .safetensors, .pt), "7bit" / "9bit" / an address /
+    "hf:ORG/REPO/FILE" (fetched once into $TREEMESH_MODEL_DIR, as the CLI's --model),
+    "random:PRESET[:SEED]", or None for the default model (default_model()). The points are turned from `up` ("y" or "z"; default:
     the model's up axis) to the model's, normalized as the reference's inference prep unless
     normalize=False, and the result is turned back. The GIL is released while it runs, so
     other Python threads keep going.
@@ -67,8 +77,7 @@ def generate(points, model=None, seed=0, max_steps=0, max_faces=0, top_k=None, g
     "max-steps", "max-faces", ...), steps and seconds.
     """
     _torch = _torch_module()  # LibTorch is loaded here, not at import
-    if model is None:
-        model = default_model()[0]
+    model = _model_path(model)
     return _torch.generate(points, str(model), seed=seed, max_steps=max_steps, max_faces=max_faces,
                            top_k=-1 if top_k is None else top_k, greedy=greedy, dtype=dtype,
                            up=up or "", normalize=normalize, fix_normals=fix_normals, threads=threads)
@@ -90,8 +99,7 @@ def complete(V, F, points, model=None, seed=0, samples=1, max_steps=0, max_faces
     tokenized or does not fit the model.
     """
     _torch = _torch_module()
-    if model is None:
-        model = default_model()[0]
+    model = _model_path(model)
     return _torch.complete(V, F, points, None, str(model), seed=seed, samples=samples, max_steps=max_steps,
                            max_faces=max_faces, top_k=-1 if top_k is None else top_k, greedy=greedy, dtype=dtype,
                            up=up or "", normalize=normalize, threads=threads)
@@ -106,8 +114,7 @@ def remesh(V, F, region, points=None, model=None, seed=0, samples=1, max_steps=0
     the kept surface are kept. Returns what complete() returns.
     """
     _torch = _torch_module()
-    if model is None:
-        model = default_model()[0]
+    model = _model_path(model)
     return _torch.complete(V, F, points, region, str(model), seed=seed, samples=samples, max_steps=max_steps,
                            max_faces=max_faces, top_k=-1 if top_k is None else top_k, greedy=greedy, dtype=dtype,
                            up=up or "", normalize=normalize, threads=threads)
