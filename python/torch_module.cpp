@@ -21,6 +21,7 @@
 #include "treemesh/mesh/region.hpp"
 #include "treemesh/model/complete.hpp"
 #include "treemesh/model/generate.hpp"
+#include "treemesh/model/generation_pipeline.hpp"
 #include "treemesh/model/model_weights.hpp"
 #include "treemesh/model/point_input.hpp"
 #include "treemesh/util/install_paths.hpp"
@@ -58,10 +59,7 @@ std::shared_ptr<Cached> model_for(const std::string& spec, const std::string& dt
   auto& slot = g_cache[{spec, dtype}];
   if (!slot) {
     auto c = std::make_shared<Cached>();
-    LoadOptions o;
-    o.dtype = dtype == "fp32" ? torch::kFloat : torch::kBFloat16;
-    c->loaded = load_model_spec(spec, o);
-    if (dtype == "int8") quantize_for_decoding(*c->loaded.model);  // as generate --dtype int8
+    c->loaded = load_inference_model(spec, dtype);  // as the CLI's --dtype
     slot = c;
   }
   return slot;
@@ -116,14 +114,6 @@ py::tuple completion_tuple(CompletionSample&& s) {
   return py::make_tuple(rows_to_numpy(std::move(s.joined.mesh.V)), rows_to_numpy(std::move(s.joined.mesh.F)), info);
 }
 
-struct Generated {
-  Mesh mesh;
-  std::string stop_reason;
-  int64_t steps = 0;
-  double seconds = 0;
-  std::string model;
-};
-
 }  // namespace
 
 PYBIND11_MODULE(_torch, m) {
@@ -143,8 +133,10 @@ PYBIND11_MODULE(_torch, m) {
 
   m.def(
       "generate",
-      [](const py::handle& points_obj, const std::string& model, uint64_t seed, int64_t max_steps, int64_t max_faces,
-         int top_k, bool greedy, const std::string& dtype, const std::string& up, bool normalize, bool fix, int threads) {
+      [](const py::handle& points_obj, const std::string& model, uint64_t seed, int64_t samples, int64_t best_of,
+         int64_t max_steps, int64_t max_faces, int top_k, double temperature, bool paper, double n_eos, bool greedy,
+         bool ignore_eos, bool reference_resampling, const std::string& dtype, const std::string& up, bool normalize,
+         bool fix, int threads) {
         auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(points_obj);
         if (!a || a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) < 1)
           raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array");
@@ -156,8 +148,12 @@ PYBIND11_MODULE(_torch, m) {
         if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
           raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
         if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
+        if (samples < 1 || samples > kDecodeBatchRows || best_of < 0 || best_of > kDecodeBatchRows)
+          raise(PyExc_ValueError, "samples and best_of must be at most " + std::to_string(kDecodeBatchRows));
+        if (best_of > 0 && samples > 1) raise(PyExc_ValueError, "give samples or best_of, not both");
+        if (!(temperature >= 0)) raise(PyExc_ValueError, "temperature must be positive (0: the default schedule)");
         std::string message;
-        Generated g;
+        std::vector<GeneratedMesh> results;
         {
           py::gil_scoped_release release;
           try {
@@ -165,38 +161,52 @@ PYBIND11_MODULE(_torch, m) {
             auto cached = model_for(model, dtype);
             std::lock_guard<std::mutex> lock(cached->run);
             LoadedModel& lm = cached->loaded;
-            const UpAxis model_up = lm.config.up, input_up = up.empty() ? model_up : parse_up_axis(up);
-            turn_up(pts, input_up, model_up);
-            if (normalize) normalize_points_for_inference(pts);  // the reference's inference prep
-            auto t = torch::from_blob(pts.data(), {int64_t(pts.size()), 3}, torch::kFloat).clone();
-            GenerateOptions opt;
-            opt.seed = seed;
-            opt.max_steps = max_steps;
-            opt.max_faces = max_faces;
-            opt.sampling.greedy = greedy;
-            if (top_k >= 0) opt.sampling.top_k = top_k;
-            opt.sampling.validate();
-            GenerateResult r = generate_mesh(*lm.model, t, opt);
-            g.mesh = assemble_output(r.mesh);
-            if (fix && !g.mesh.F.empty()) fix_normals(g.mesh);
-            turn_up(g.mesh, model_up, input_up);  // back to the input's up axis
-            g.stop_reason = r.stop_reason;
-            g.steps = r.steps;
-            g.seconds = r.seconds;
+            MeshGenerationOptions mo;
+            mo.model_up = lm.config.up;
+            mo.input_up = up.empty() ? mo.model_up : parse_up_axis(up);
+            turn_up(pts, mo.input_up, mo.model_up);
+            if (normalize) mo.frame = normalize_points_for_inference(pts);  // the reference's inference prep
+            GenerateOptions& g = mo.generate;
+            g.seed = seed;
+            g.samples = samples;
+            g.max_steps = max_steps;
+            g.max_faces = max_faces;
+            g.reference_resampling = reference_resampling;
+            if (paper) g.sampling = SamplingParams::paper();
+            if (top_k >= 0) g.sampling.top_k = top_k;
+            if (temperature > 0) g.sampling.temperature = TemperatureSchedule::constant(temperature);
+            if (!std::isnan(n_eos)) g.sampling.eos_bias_per_component = n_eos;
+            g.sampling.greedy = greedy;
+            g.sampling.ignore_eos = ignore_eos;
+            g.sampling.validate();
+            mo.best_of = best_of;
+            mo.fix_normals = fix;
+            results = generate_from_points(*lm.model, pts, mo);
           } catch (const Error& e) {
             message = e.what();
           }
         }
         if (!message.empty()) raise(PyExc_ValueError, message);
-        py::dict info;
-        info["stop_reason"] = g.stop_reason;
-        info["steps"] = g.steps;
-        info["seconds"] = g.seconds;
-        return py::make_tuple(rows_to_numpy(std::move(g.mesh.V)), rows_to_numpy(std::move(g.mesh.F)), info);
+        py::list all;
+        for (GeneratedMesh& r : results) {
+          py::dict info;
+          info["stop_reason"] = r.result.stop_reason;
+          info["steps"] = r.result.steps;
+          info["seconds"] = r.result.seconds;
+          info["sample"] = r.sample;
+          info["seed"] = seed + uint64_t(r.sample);
+          if (r.chamfer_to_points >= 0) info["chamfer_to_points"] = r.chamfer_to_points;
+          all.append(py::make_tuple(rows_to_numpy(std::move(r.mesh.V)), rows_to_numpy(std::move(r.mesh.F)), info));
+        }
+        if (samples > 1) return py::object(all);
+        if (all.size() == 0) raise(PyExc_ValueError, "none of the " + std::to_string(best_of) + " samples generated faces");
+        return py::object(all[0]);
       },
-      py::arg("points"), py::arg("model"), py::arg("seed") = 0, py::arg("max_steps") = 0, py::arg("max_faces") = 0,
-      py::arg("top_k") = -1, py::arg("greedy") = false, py::arg("dtype") = "bf16", py::arg("up") = "",
-      py::arg("normalize") = true, py::arg("fix_normals") = true, py::arg("threads") = 0);
+      py::arg("points"), py::arg("model"), py::arg("seed") = 0, py::arg("samples") = 1, py::arg("best_of") = 0,
+      py::arg("max_steps") = 0, py::arg("max_faces") = 0, py::arg("top_k") = -1, py::arg("temperature") = 0.0,
+      py::arg("paper") = false, py::arg("n_eos") = std::nan(""), py::arg("greedy") = false,
+      py::arg("ignore_eos") = false, py::arg("reference_resampling") = false, py::arg("dtype") = "bf16",
+      py::arg("up") = "", py::arg("normalize") = true, py::arg("fix_normals") = true, py::arg("threads") = 0);
 
   // complete(V, F, points, ...) and remesh(V, F, region, points, ...): model/complete.hpp.
   m.def(

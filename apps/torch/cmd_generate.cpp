@@ -29,6 +29,7 @@
 #include "treemesh/mesh/sampling.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 #include "treemesh/model/generate.hpp"
+#include "treemesh/model/generation_pipeline.hpp"
 #include "treemesh/model/point_input.hpp"
 
 namespace fs = std::filesystem;
@@ -157,17 +158,6 @@ void write_points(const std::vector<Point3f>& pts, const std::string& path) {
   write_mesh(cloud, path, {{"content", "treemesh generate: the model's input points (normalized)"}});
 }
 
-// Chamfer distance (mean of both directions, not squared) between a generated mesh and the
-// points it was generated from, over as many surface samples as there are points (seed 0):
-// --best-of's ranking, in the model's frame. [O(n log n)]
-double chamfer_to_points(const Mesh& m, const std::vector<Point3f>& cloud) {
-  std::vector<Vec3> pts;
-  pts.reserve(cloud.size());
-  for (auto& p : cloud) pts.push_back({p[0], p[1], p[2]});
-  const std::vector<Vec3> on_mesh = sample_surface_points(m, int64_t(pts.size()), 0);
-  return 0.5 * (eval::mean_nearest_distance(on_mesh, pts) + eval::mean_nearest_distance(pts, on_mesh));
-}
-
 // One --trace line. [O(top-k)]
 std::string trace_line(const TraceStep& t) {
   nlohmann::ordered_json j;
@@ -255,62 +245,48 @@ int run_generate(GenerateArgs a) {
       std::fprintf(stderr, "decimate: %lld -> %lld faces%s\n", (long long)in.input_faces, (long long)in.decimated_faces,
                    in.decimated_faces == in.input_faces ? " (already at most the target)" : "");
     if (!job.points.empty()) write_points(in.points, job.points);
-    auto points = torch::from_blob(in.points.data(), {int64_t(in.points.size()), 3}, torch::kFloat).clone();
 
-    GenerateOptions opt;
+    MeshGenerationOptions mo;
+    GenerateOptions& opt = mo.generate;
     opt.seed = a.seed;
-    opt.samples = std::max(a.samples, a.best_of);
+    opt.samples = a.samples;
     opt.sampling = a.sampler;
     opt.max_faces = a.max_faces;
     opt.max_steps = a.max_steps;
     opt.reference_resampling = a.reference_resampling;
     opt.interrupt = signals.interrupt();
+    mo.best_of = a.best_of;
+    mo.fix_normals = !a.no_fix_normals;
+    mo.keep_frame = a.keep_frame;
+    mo.frame = in.frame;
+    mo.input_up = pin.input_up, mo.model_up = pin.model_up;
+    const int64_t decoded = std::max(a.samples, a.best_of);
     std::string trace;
     if (!a.trace.empty()) opt.trace = [&trace](const TraceStep& t) { trace += trace_line(t); };
-    if (!a.quiet) opt.progress = progress_printer(opt.samples);
-    std::vector<GenerateResult> results = generate_meshes(*loaded.model, points, opt);
+    if (!a.quiet) opt.progress = progress_printer(decoded);
+    std::vector<GeneratedMesh> results = generate_from_points(*loaded.model, in.points, mo);
     if (!a.quiet && tty) std::fprintf(stderr, "\n");
     if (!a.trace.empty()) write_file_atomic(a.trace, trace);
-    // The meshes as made (the model's frame), then --best-of's choice among them.
-    std::vector<Mesh> meshes;
-    for (const GenerateResult& r : results) meshes.push_back(assemble_output(r.mesh));
-    std::vector<int64_t> chosen;  // sample indices to write
-    std::vector<double> cd(results.size(), -1);
-    if (a.best_of > 0) {
-      int64_t best = -1;
-      for (size_t k = 0; k < meshes.size(); ++k) {
-        if (meshes[k].F.empty()) continue;
-        cd[k] = chamfer_to_points(meshes[k], in.points);
-        if (best < 0 || cd[k] < cd[best]) best = int64_t(k);
-      }
-      if (best >= 0) chosen.push_back(best);
-      if (!a.quiet && best >= 0)
-        std::fprintf(stderr, "best of %zu: sample %lld (seed %llu), chamfer %.5f to the input points\n", results.size(),
-                     (long long)best, (unsigned long long)(a.seed + uint64_t(best)), cd[best]);
-    } else {
-      for (size_t k = 0; k < results.size(); ++k) chosen.push_back(int64_t(k));
-    }
+    if (a.best_of > 0 && !a.quiet && !results.empty())
+      std::fprintf(stderr, "best of %lld: sample %lld (seed %llu), chamfer %.5f to the input points\n",
+                   (long long)a.best_of, (long long)results[0].sample,
+                   (unsigned long long)(a.seed + uint64_t(results[0].sample)), results[0].chamfer_to_points);
     bool wrote = false;
-    for (int64_t k : chosen) {
-      const GenerateResult& r = results[size_t(k)];
-      Mesh out = std::move(meshes[size_t(k)]);
+    for (GeneratedMesh& g : results) {
+      const int64_t k = g.sample;
+      const GenerateResult& r = g.result;
+      const Mesh& out = g.mesh;
       const std::string path = a.samples > 1 ? sample_path(job.output, k) : job.output;
       const uint64_t seed = a.seed + uint64_t(k);
       if (out.F.empty()) {
         std::fprintf(stderr, "treemesh: error: %s: no faces generated%s (%lld steps, stopped by %s)\n", job.input.c_str(),
-                     results.size() > 1 ? fmt::format(" by sample {}", k).c_str() : "", (long long)r.steps,
+                     decoded > 1 ? fmt::format(" by sample {}", k).c_str() : "", (long long)r.steps,
                      r.stop_reason.c_str());
         continue;
       }
-      if (!a.no_fix_normals) {  // the reference's final trimesh fix_normals()
-        OrientReport o = fix_normals(out);
-        if (!a.quiet && (o.flipped || o.inverted))
-          std::fprintf(stderr, "fix-normals: %lld faces flipped for consistent winding%s\n", (long long)o.flipped,
-                       o.inverted ? ", then all inverted (negative volume)" : "");
-      }
-      if (a.keep_frame)
-        for (Vec3& v : out.V) v = in.frame.to_input(v);
-      turn_up(out, pin.model_up, pin.input_up);  // back to the input's up axis
+      if (!a.quiet && (g.orient.flipped || g.orient.inverted))
+        std::fprintf(stderr, "fix-normals: %lld faces flipped for consistent winding%s\n", (long long)g.orient.flipped,
+                     g.orient.inverted ? ", then all inverted (negative volume)" : "");
       MeshMetadata provenance = {{"generator", std::string("treemesh generate ") + kVersion},
                                  {"input", job.input},
                                  {"model", model_file},
@@ -335,8 +311,8 @@ int run_generate(GenerateArgs a) {
         s["model"] = model_file;
         s["model_sha256"] = model_hash.empty() ? nullptr : nlohmann::ordered_json(model_hash);
         s["seed"] = seed;
-        if (results.size() > 1) s["sample"] = k;
-        if (cd[size_t(k)] >= 0) s["chamfer_to_points"] = cd[size_t(k)];
+        if (decoded > 1) s["sample"] = k;
+        if (g.chamfer_to_points >= 0) s["chamfer_to_points"] = g.chamfer_to_points;
         s["input_faces"] = in.input_faces;
         s["decimated_faces"] = in.decimated_faces;
         if (!job.points.empty()) s["points_file"] = job.points;
@@ -348,9 +324,9 @@ int run_generate(GenerateArgs a) {
       }
     }
     if (!wrote) {
-      if (results.size() > 1)
-        std::fprintf(stderr, "treemesh: error: %s: none of %zu samples generated faces\n", job.input.c_str(),
-                     results.size());
+      if (decoded > 1)
+        std::fprintf(stderr, "treemesh: error: %s: none of %lld samples generated faces\n", job.input.c_str(),
+                     (long long)decoded);
       ++failures;
     }
     std::fflush(stdout);

@@ -14,6 +14,7 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/model/device.hpp"
+#include "treemesh/model/generation_pipeline.hpp"
 #include "treemesh/util/install_paths.hpp"
 
 namespace treemesh::cli {
@@ -117,22 +118,16 @@ void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& default_d
 
 LoadedModel load_cli_model(const ModelArgs& a, bool quiet, std::string* chosen) {
   init_torch_threads(a.threads);
-  LoadOptions o;
-  o.device = parse_device(a.device);
-  o.dtype = a.dtype == "fp32" ? torch::kFloat : torch::kBFloat16;
   ModelChoice choice = resolve_model(a.model);
   if (!quiet) std::fprintf(stderr, "model: %s (%s)\n", choice.path.c_str(), choice.source.c_str());
   if (chosen) *chosen = choice.path;
-  LoadedModel loaded = load_model_spec(choice.path, o);
-  if (a.dtype == "int8") quantize_for_decoding(*loaded.model);
+  LoadedModel loaded = load_inference_model(choice.path, a.dtype, parse_device(a.device));
   if (!quiet && loaded.int8_tensors > 0)
     std::fprintf(stderr, "model: %lld int8 weight tensors from the file decode as int8 (per-row scales)\n",
                  (long long)loaded.int8_tensors);
   return loaded;
 }
 
-std::string decode_dtype(const ModelArgs& a, const LoadedModel& m) {
-  return a.dtype == "bf16" && m.int8_tensors > 0 ? "int8" : a.dtype;
-}
+std::string decode_dtype(const ModelArgs& a, const LoadedModel& m) { return decoding_dtype(a.dtype, m); }
 
 }  // namespace treemesh::cli

@@ -215,6 +215,26 @@ def test_generate_with_the_tiny_model(tmp_path):
     assert os.path.isfile(path) and source in ("installed default", "source tree default", "$TREEMESH_MODEL")
 
 
+def test_generate_takes_the_cli_options():
+    # samples, best_of and the sampling options of `treemesh generate`, through the same
+    # library pipeline: sample k of samples=N is seed + k alone; best_of picks one of them.
+    bundled = os.path.join(SRC, "models", "default", "model.tmw")
+    P = treemesh.sample_points(*treemesh.read_mesh(NUT), 2048, seed=0).astype(np.float32)
+    kw = dict(model=bundled, max_steps=200, dtype="fp32", threads=1)
+    both = treemesh.generate(P, seed=3, samples=2, **kw)
+    assert len(both) == 2 and [b[2]["seed"] for b in both] == [3, 4]
+    V4, F4, _ = treemesh.generate(P, seed=4, **kw)
+    assert np.array_equal(both[1][0], V4) and np.array_equal(both[1][1], F4)
+    Vb, Fb, ib = treemesh.generate(P, seed=3, best_of=2, **kw)
+    assert ib["sample"] in (0, 1) and ib["chamfer_to_points"] > 0
+    assert np.array_equal(Fb, both[ib["sample"]][1])
+    Vt, Ft, it = treemesh.generate(P, seed=3, temperature=0.3, paper=True, n_eos=0.5, ignore_eos=True,
+                                   max_faces=10, **kw)
+    assert it["stop_reason"] in ("max-faces", "max-steps")
+    with pytest.raises(ValueError, match="not both"):
+        treemesh.generate(P, samples=2, best_of=2, **kw)
+
+
 def test_complete_and_remesh_keep_the_given_faces():
     # Random weights: what is checked is what complete() and remesh() promise whatever the
     # model draws: the given faces first and exactly, every sample, the seam, clear errors.

@@ -62,25 +62,36 @@ def _model_path(model):
     return _torch_module().resolve_model(str(model))[0]
 
 
-def generate(points, model=None, seed=0, max_steps=0, max_faces=0, top_k=None, greedy=False,
+def generate(points, model=None, seed=0, samples=1, best_of=0, max_steps=0, max_faces=0, top_k=None,
+             temperature=None, paper=False, n_eos=None, greedy=False, ignore_eos=False, reference_resampling=False,
              dtype="bf16", up=None, normalize=True, fix_normals=True, threads=0):
-    """Generates a mesh from a point cloud (points: float #points by 3).
+    """Generates a mesh from a point cloud (points: float #points by 3), as `treemesh generate`.
 
     model: a weights file (.tmw, .safetensors, .pt), "7bit" / "9bit" / an address /
     "hf:ORG/REPO/FILE" (fetched once into $TREEMESH_MODEL_DIR, as the CLI's --model),
-    "random:PRESET[:SEED]", or None for the default model (default_model()). The points are turned from `up` ("y" or "z"; default:
-    the model's up axis) to the model's, normalized as the reference's inference prep unless
-    normalize=False, and the result is turned back. The GIL is released while it runs, so
-    other Python threads keep going.
+    "random:PRESET[:SEED]", or None for the default model (default_model()). The points are
+    turned from `up` ("y" or "z"; default: the model's up axis) to the model's, normalized as
+    the reference's inference prep unless normalize=False, and the result is turned back. The
+    GIL is released while it runs, so other Python threads keep going.
+
+    The options are the CLI's: samples=N decodes N seeds (seed..seed+N-1) together and returns
+    a list; best_of=N decodes N and returns the one nearest the points (Chamfer distance);
+    top_k, temperature (one temperature at every step; None: the default schedule), paper (the
+    paper's sampling settings, refined by the options given), n_eos (EOS bias per component),
+    greedy, ignore_eos, reference_resampling, max_steps, max_faces.
 
     Returns (V float64 #V by 3, F int32 #F by 3, info) where info holds stop_reason ("eos",
-    "max-steps", "max-faces", ...), steps and seconds.
+    "max-steps", "max-faces", ...), steps, seconds, sample, seed (and chamfer_to_points with
+    best_of); with samples > 1, a list of such tuples.
     """
     _torch = _torch_module()  # LibTorch is loaded here, not at import
     model = _model_path(model)
-    return _torch.generate(points, str(model), seed=seed, max_steps=max_steps, max_faces=max_faces,
-                           top_k=-1 if top_k is None else top_k, greedy=greedy, dtype=dtype,
-                           up=up or "", normalize=normalize, fix_normals=fix_normals, threads=threads)
+    return _torch.generate(points, str(model), seed=seed, samples=samples, best_of=best_of, max_steps=max_steps,
+                           max_faces=max_faces, top_k=-1 if top_k is None else top_k,
+                           temperature=0.0 if temperature is None else temperature, paper=paper,
+                           n_eos=float("nan") if n_eos is None else n_eos, greedy=greedy, ignore_eos=ignore_eos,
+                           reference_resampling=reference_resampling, dtype=dtype, up=up or "", normalize=normalize,
+                           fix_normals=fix_normals, threads=threads)
 
 
 def complete(V, F, points, model=None, seed=0, samples=1, max_steps=0, max_faces=0, top_k=None, greedy=False,
