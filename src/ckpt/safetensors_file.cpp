@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "treemesh/error.hpp"
+#include "treemesh/util/read_only_file.hpp"
 #include "treemesh/util/json_limits.hpp"
 #include "treemesh/util/printable.hpp"
 #include "treemesh/util/safetensors_writer.hpp"
@@ -31,20 +32,6 @@ constexpr DTypeName kNames[] = {
     {DType::UInt8, "U8"},    {DType::Bool, "BOOL"},
 };
 
-// Reads exactly n bytes at offset (short reads and EINTR retried); false at the end of the
-// file or on an error. [O(n)]
-bool pread_all(int fd, uint64_t offset, void* dst, size_t n) {
-  auto* p = static_cast<unsigned char*>(dst);
-  while (n > 0) {
-    ssize_t got = ::pread(fd, p, std::min<size_t>(n, size_t{1} << 30), static_cast<off_t>(offset));
-    if (got < 0 && errno == EINTR) continue;
-    if (got <= 0) return false;
-    p += got;
-    offset += static_cast<uint64_t>(got);
-    n -= static_cast<size_t>(got);
-  }
-  return true;
-}
 
 // A header number that must be a non-negative integer (JSON also has -1, 2.5 and 1e3, and a
 // negative or fractional offset must not be cast into a valid-looking one). [O(1)]
@@ -118,14 +105,11 @@ bool looks_like_safetensors(const unsigned char* head, size_t n) {
 
 struct SafetensorsFile::Impl {
   std::string path;
-  int fd = -1;
+  ReadOnlyFile file;
   uint64_t file_size = 0, header_bytes = 0;
   std::map<std::string, std::string> metadata;
   std::vector<SafetensorsTensor> tensors;
   std::map<std::string, size_t> by_name;
-  ~Impl() {
-    if (fd >= 0) ::close(fd);
-  }
 };
 
 SafetensorsFile::SafetensorsFile() = default;
@@ -136,14 +120,11 @@ SafetensorsFile::~SafetensorsFile() = default;
 SafetensorsFile SafetensorsFile::open(const std::string& path) {
   auto impl = std::make_unique<Impl>();
   impl->path = path;
-  impl->fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (impl->fd < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
-  struct stat st {};
-  if (::fstat(impl->fd, &st) != 0 || !S_ISREG(st.st_mode)) fail("{}: not a regular file", path);
-  const uint64_t size = static_cast<uint64_t>(st.st_size);
+  impl->file = ReadOnlyFile::open(path);
+  const uint64_t size = impl->file.size();
   impl->file_size = size;
   unsigned char h[8];
-  if (size < 8 || !pread_all(impl->fd, 0, h, 8))
+  if (size < 8 || !impl->file.read_at(0, h, 8))
     fail("{}: truncated: a safetensors file starts with an 8-byte header length, the file has {} bytes", path, size);
   uint64_t n = 0;
   for (int i = 7; i >= 0; --i) n = (n << 8) | h[i];
@@ -151,7 +132,7 @@ SafetensorsFile SafetensorsFile::open(const std::string& path) {
   if (n > size - 8) fail("{}: truncated: the header claims {} bytes, the file has {} after the length", path, n, size - 8);
   impl->header_bytes = n;
   std::string text(static_cast<size_t>(n), '\0');  // n <= the file size and the cap
-  if (!pread_all(impl->fd, 8, text.data(), text.size())) fail("{}: cannot read the header", path);
+  if (!impl->file.read_at(8, text.data(), text.size())) fail("{}: cannot read the header", path);
   if (text.empty() || text[0] != '{') fail("{}: the header does not start with '{{' (not a safetensors file)", path);
   const nlohmann::json j = parse_untrusted_json(text, path + ": header");
   if (!j.is_object()) fail("{}: the header is a JSON {}, not an object", path, j.type_name());
@@ -202,7 +183,7 @@ const SafetensorsTensor* SafetensorsFile::find(const std::string& name) const {
 
 void SafetensorsFile::read_tensor(const SafetensorsTensor& t, void* dst, size_t bytes) const {
   if (bytes != t.bytes()) fail("{}: tensor '{}' is {} bytes, destination has {}", impl_->path, t.name, t.bytes(), bytes);
-  if (!pread_all(impl_->fd, 8 + impl_->header_bytes + t.begin, dst, bytes))
+  if (!impl_->file.read_at(8 + impl_->header_bytes + t.begin, dst, bytes))
     fail("{}: read error in tensor '{}': {}", impl_->path, t.name, errno ? std::strerror(errno) : "file shrank");
 }
 

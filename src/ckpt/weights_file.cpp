@@ -13,6 +13,7 @@
 #include <unordered_set>
 
 #include "treemesh/error.hpp"
+#include "treemesh/util/read_only_file.hpp"
 #include "treemesh/util/byte_reader.hpp"
 
 namespace treemesh {
@@ -71,28 +72,17 @@ std::string encode_header(uint32_t count, uint64_t json_bytes, uint64_t table_by
   return h;
 }
 
-bool pread_all(int fd, uint64_t offset, void* dst, size_t n) {
-  auto* p = static_cast<unsigned char*>(dst);
-  while (n > 0) {
-    ssize_t got = ::pread(fd, p, std::min<size_t>(n, size_t{1} << 30), static_cast<off_t>(offset));
-    if (got < 0 && errno == EINTR) continue;
-    if (got <= 0) return false;
-    p += got;
-    offset += static_cast<uint64_t>(got);
-    n -= static_cast<size_t>(got);
-  }
-  return true;
-}
 
 }  // namespace
 
 bool is_weights_file(const std::string& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return false;
-  char m[8];
-  const bool ok = pread_all(fd, 0, m, 8) && std::memcmp(m, kMagic, 8) == 0;
-  ::close(fd);
-  return ok;
+  try {
+    const ReadOnlyFile f = ReadOnlyFile::open(path);
+    char m[8];
+    return f.read_at(0, m, 8) && std::memcmp(m, kMagic, 8) == 0;
+  } catch (const Error&) {
+    return false;
+  }
 }
 
 // ---- writer ----
@@ -171,16 +161,13 @@ WeightsWriter::~WeightsWriter() {
 
 struct WeightsFile::Impl {
   std::string path;
-  int fd = -1;
+  ReadOnlyFile file;
   uint32_t version = 0;
   uint64_t file_size = 0, data_offset = 0;
   nlohmann::json config;
   std::vector<WeightsTensor> tensors;
   std::unordered_map<std::string, size_t> by_name;
   bool verify_crc = true;
-  ~Impl() {
-    if (fd >= 0) ::close(fd);
-  }
 };
 
 WeightsFile::WeightsFile() = default;
@@ -191,15 +178,12 @@ WeightsFile::~WeightsFile() = default;
 WeightsFile WeightsFile::open(const std::string& path) {
   auto impl = std::make_unique<Impl>();
   impl->path = path;
-  impl->fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (impl->fd < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
-  struct stat st {};
-  if (::fstat(impl->fd, &st) != 0 || !S_ISREG(st.st_mode)) fail("{}: not a regular file", path);
-  const uint64_t size = static_cast<uint64_t>(st.st_size);
+  impl->file = ReadOnlyFile::open(path);
+  const uint64_t size = impl->file.size();
   unsigned char h[64];
-  if (size < 8 || !pread_all(impl->fd, 0, h, 8) || std::memcmp(h, kMagic, 8) != 0)
+  if (size < 8 || !impl->file.read_at(0, h, 8) || std::memcmp(h, kMagic, 8) != 0)
     fail("{}: not a treemesh weights file (bad magic)", path);
-  if (size < 64 || !pread_all(impl->fd, 0, h, 64)) fail("{}: truncated: header needs 64 bytes, file has {}", path, size);
+  if (size < 64 || !impl->file.read_at(0, h, 64)) fail("{}: truncated: header needs 64 bytes, file has {}", path, size);
   // Header: magic, u32 version, u32 tensors, u64 config bytes, u64 table bytes, u64 data
   // offset, u64 file size, u32 config/table CRC, 8 reserved bytes, u32 header CRC.
   ByteReader hr(std::string_view(reinterpret_cast<const char*>(h), 64), path);
@@ -221,7 +205,7 @@ WeightsFile WeightsFile::open(const std::string& path) {
     fail("{}: corrupt header (config {} bytes, table {} bytes, data at {})", path, json_bytes, table_bytes,
          impl->data_offset);
   std::vector<char> meta(static_cast<size_t>(json_bytes + table_bytes));  // exact size: see zip_reader.cpp
-  if (!pread_all(impl->fd, 64, meta.data(), meta.size())) fail("{}: cannot read config and table", path);
+  if (!impl->file.read_at(64, meta.data(), meta.size())) fail("{}: cannot read config and table", path);
   if (crc_of(meta.data(), meta.size()) != meta_crc)
     fail("{}: config/table checksum mismatch (corrupt file)", path);
   impl->config = parse_untrusted_json(std::string_view(meta.data(), static_cast<size_t>(json_bytes)), path + ": config");
@@ -283,7 +267,7 @@ void WeightsFile::read_tensor(const WeightsTensor& t, void* dst, size_t bytes) c
   uint32_t c = 0;
   for (size_t done = 0; done < bytes;) {  // read + checksum in cache-sized slices
     const size_t chunk = std::min<size_t>(bytes - done, size_t{8} << 20);
-    if (!pread_all(impl_->fd, impl_->data_offset + t.offset + done, p + done, chunk))
+    if (!impl_->file.read_at(impl_->data_offset + t.offset + done, p + done, chunk))
       fail("{}: read error in tensor '{}': {}", impl_->path, t.name, std::strerror(errno));
     if (impl_->verify_crc) c = crc_of(p + done, chunk, c);
     done += chunk;
