@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "treemesh/error.hpp"
-#include "treemesh/util/read_only_file.hpp"
+#include "treemesh/util/file_io.hpp"
 #include "treemesh/util/json_limits.hpp"
 #include "treemesh/util/printable.hpp"
 #include "treemesh/util/safetensors_writer.hpp"
@@ -191,7 +191,7 @@ void SafetensorsFile::read_tensor(const SafetensorsTensor& t, void* dst, size_t 
 
 SafetensorsWriter::SafetensorsWriter(const std::string& path, const std::vector<Spec>& tensors,
                                      const std::map<std::string, std::string>& metadata)
-    : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())) {
+    : path_(path), out_(path) {
   std::vector<SafetensorsHeaderEntry> specs;
   for (const auto& t : tensors) {
     specs.push_back({t.name, safetensors_dtype_name(t.dtype), t.shape});
@@ -199,43 +199,23 @@ SafetensorsWriter::SafetensorsWriter(const std::string& path, const std::vector<
     names_.push_back(t.name);
   }
   const std::string header = encode_safetensors_header(specs, metadata);  // checks names
-  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0) fail("{}: cannot create: {}", tmp_, std::strerror(errno));
-  write_all(header.data(), header.size());
-}
-
-void SafetensorsWriter::write_all(const void* data, size_t n) {
-  auto* p = static_cast<const unsigned char*>(data);
-  while (n > 0) {
-    ssize_t put = ::write(fd_, p, std::min<size_t>(n, size_t{1} << 30));
-    if (put < 0 && errno == EINTR) continue;
-    if (put <= 0) fail("{}: write failed: {}", tmp_, std::strerror(errno));
-    p += put;
-    n -= static_cast<size_t>(put);
-  }
+  out_.append(header.data(), header.size());
 }
 
 void SafetensorsWriter::write_next(const void* data, size_t bytes) {
   if (finished_ || next_ >= sizes_.size()) fail("{}: write_next past the last tensor", path_);
   if (bytes != sizes_[next_]) fail("{}: tensor '{}' is {} bytes, got {}", path_, names_[next_], sizes_[next_], bytes);
-  write_all(data, bytes);
+  out_.append(data, bytes);
   ++next_;
 }
 
 void SafetensorsWriter::finish() {
   if (finished_) return;
   if (next_ != sizes_.size()) fail("{}: finish() after {} of {} tensors", path_, next_, sizes_.size());
-  if (::fsync(fd_) != 0) fail("{}: fsync failed: {}", tmp_, std::strerror(errno));
-  ::close(fd_);
-  fd_ = -1;
-  if (::rename(tmp_.c_str(), path_.c_str()) != 0)
-    fail("{}: cannot rename {} into place: {}", path_, tmp_, std::strerror(errno));
+  out_.commit();
   finished_ = true;
 }
 
-SafetensorsWriter::~SafetensorsWriter() {
-  if (fd_ >= 0) ::close(fd_);
-  if (!finished_) ::unlink(tmp_.c_str());
-}
+SafetensorsWriter::~SafetensorsWriter() = default;
 
 }  // namespace treemesh

@@ -13,7 +13,7 @@
 #include <unordered_set>
 
 #include "treemesh/error.hpp"
-#include "treemesh/util/read_only_file.hpp"
+#include "treemesh/util/file_io.hpp"
 #include "treemesh/util/byte_reader.hpp"
 
 namespace treemesh {
@@ -89,7 +89,7 @@ bool is_weights_file(const std::string& path) {
 
 WeightsWriter::WeightsWriter(const std::string& path, const nlohmann::json& config,
                              std::vector<WeightsTensor> tensors)
-    : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())), tensors_(std::move(tensors)) {
+    : path_(path), out_(path), tensors_(std::move(tensors)) {
   config_ = config.dump();
   std::unordered_set<std::string> names;
   uint64_t offset = 0;
@@ -104,20 +104,6 @@ WeightsWriter::WeightsWriter(const std::string& path, const nlohmann::json& conf
   table_bytes_ = encode_table(tensors_).size();
   data_offset_ = align_up(64 + config_.size() + table_bytes_);
   file_size_ = data_offset_ + offset;
-  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0) fail("{}: cannot create: {}", tmp_, std::strerror(errno));
-}
-
-void WeightsWriter::pwrite_all(uint64_t offset, const void* data, size_t n) {
-  auto* p = static_cast<const unsigned char*>(data);
-  while (n > 0) {
-    ssize_t put_n = ::pwrite(fd_, p, std::min<size_t>(n, size_t{1} << 30), static_cast<off_t>(offset));
-    if (put_n < 0 && errno == EINTR) continue;
-    if (put_n <= 0) fail("{}: write failed: {}", tmp_, std::strerror(errno));
-    p += put_n;
-    offset += static_cast<uint64_t>(put_n);
-    n -= static_cast<size_t>(put_n);
-  }
 }
 
 void WeightsWriter::write_next(const void* data, size_t bytes) {
@@ -126,7 +112,7 @@ void WeightsWriter::write_next(const void* data, size_t bytes) {
   if (bytes != t.bytes)
     fail("{}: tensor '{}' ({} x {}) is {} bytes, got {}", path_, t.name, shape_string(t.shape),
          dtype_name(t.dtype), t.bytes, bytes);
-  pwrite_all(data_offset_ + t.offset, data, bytes);
+  out_.write_at(data_offset_ + t.offset, data, bytes);
   t.crc32 = crc_of(data, bytes);
   ++next_;
 }
@@ -141,21 +127,13 @@ void WeightsWriter::finish() {
                                    table.size(), data_offset_, file_size_, meta_crc);
   head += config_;
   head += table;
-  pwrite_all(0, head.data(), head.size());
-  if (::ftruncate(fd_, static_cast<off_t>(file_size_)) != 0)  // tail padding of the last tensor
-    fail("{}: cannot set size: {}", tmp_, std::strerror(errno));
-  if (::fsync(fd_) != 0) fail("{}: fsync failed: {}", tmp_, std::strerror(errno));
-  ::close(fd_);
-  fd_ = -1;
-  if (::rename(tmp_.c_str(), path_.c_str()) != 0)
-    fail("{}: cannot rename {} into place: {}", path_, tmp_, std::strerror(errno));
+  out_.write_at(0, head.data(), head.size());
+  out_.resize(file_size_);  // tail padding of the last tensor
+  out_.commit();
   finished_ = true;
 }
 
-WeightsWriter::~WeightsWriter() {
-  if (fd_ >= 0) ::close(fd_);
-  if (!finished_) ::unlink(tmp_.c_str());
-}
+WeightsWriter::~WeightsWriter() = default;
 
 // ---- reader ----
 

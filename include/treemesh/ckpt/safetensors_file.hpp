@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/file_io.hpp"
 
 namespace treemesh {
 
@@ -100,9 +101,8 @@ class SafetensorsWriter {
   SafetensorsWriter& operator=(const SafetensorsWriter&) = delete;
 
  private:
-  void write_all(const void* data, size_t n);
-  std::string path_, tmp_;
-  int fd_ = -1;
+  std::string path_;
+  AtomicFile out_;
   std::vector<uint64_t> sizes_;
   std::vector<std::string> names_;
   size_t next_ = 0;

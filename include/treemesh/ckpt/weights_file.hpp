@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/file_io.hpp"
 
 namespace treemesh {
 
@@ -63,9 +64,8 @@ class WeightsWriter {
   const std::vector<WeightsTensor>& tensors() const { return tensors_; }
 
  private:
-  void pwrite_all(uint64_t offset, const void* data, size_t n);
-  std::string path_, tmp_;
-  int fd_ = -1;
+  std::string path_;
+  AtomicFile out_;
   std::string config_;
   std::vector<WeightsTensor> tensors_;
   uint64_t table_bytes_ = 0, data_offset_ = 0, file_size_ = 0;

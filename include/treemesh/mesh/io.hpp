@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "treemesh/mesh/mesh.hpp"
+#include "treemesh/util/file_io.hpp"  // read_file, write_file_atomic
 
 namespace treemesh {
 
@@ -40,10 +41,5 @@ std::string mesh_output_format_problem(const std::string& path);
 // long work. [O(1)]
 void check_mesh_output_path(const std::string& path);
 
-// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
-void write_file_atomic(const std::string& path, const std::string& bytes);
-
-// Reads a whole file; throws Error "PATH: cannot open: REASON". [O(size)]
-std::string read_file(const std::string& path);
 
 }  // namespace treemesh
