@@ -30,10 +30,14 @@ const bool build_registered = treemesh::cli::add_command(
       sub.add_option("inputs", o->inputs, "SRC_DIR... (searched recursively)")->required();
       sub.add_option("-o,--output", o->output, "DATASET folder")->required();
       treemesh::cli::add_bits_option(sub, o->bits);
-      sub.add_option("--min-faces", o->min_faces, "fewest faces after cleaning")->capture_default_str();
-      sub.add_option("--max-faces", o->max_faces, "most faces after cleaning")->capture_default_str();
+      sub.add_option("--min-faces", o->min_faces, "fewest faces after cleaning")
+          ->check(CLI::Range(int64_t{1}, int64_t{100000000}))
+          ->capture_default_str();
+      sub.add_option("--max-faces", o->max_faces, "most faces after cleaning")
+          ->check(CLI::Range(int64_t{1}, int64_t{100000000}))
+          ->capture_default_str();
       sub.add_option("--shard", *shard, "I/N: map only files i with i % N == I (merge afterwards)");
-      sub.add_option("--threads", o->threads, "worker threads")->capture_default_str();
+      sub.add_option("--threads", o->threads, "worker threads")->check(CLI::Range(1, 1024))->capture_default_str();
       sub.add_option("--val-permille", o->val_permille, "train families sent to val, per 1000")->capture_default_str();
       sub.add_option("--eval-sources", *eval, "comma-separated sources that form the eval split")->capture_default_str();
       sub.add_option("--up", o->up, "up axis of assimp-read files: auto (OBJ/glTF/FBX/DAE are Y up), y, z")->capture_default_str();

@@ -89,8 +89,8 @@ const bool registered = treemesh::cli::add_command(
       sub.add_option("-o,--out", a->out, "output folder")->required();
       sub.add_option("--split", a->split, "train, val or eval")->capture_default_str();
       sub.add_option("--format", a->format, "obj, ply or glb")->capture_default_str();
-      sub.add_option("--limit", a->limit, "at most N meshes (0: all)");
-      sub.add_option("--max-faces", a->max_faces, "skip samples with more faces");
+      sub.add_option("--limit", a->limit, "at most N meshes (0: all)")->check(CLI::NonNegativeNumber);
+      sub.add_option("--max-faces", a->max_faces, "skip samples with more faces (0: no limit)")->check(CLI::NonNegativeNumber);
       return [a] { return run_export(*a); };
     });
 

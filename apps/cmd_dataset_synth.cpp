@@ -102,11 +102,14 @@ const bool registered = cli::add_command(
       auto a = std::make_shared<SynthArgs>();
       sub.add_option("--families", a->families, "'all' or a comma-separated list of families")->capture_default_str();
       sub.add_option("--out,-o", a->out, "write NAME-SEED.obj files and synth.json here");
-      sub.add_option("--count", a->count, "meshes per family (with --out)");
+      sub.add_option("--count", a->count, "meshes per family (with --out)")
+          ->check(CLI::Range(int64_t{1}, int64_t{1000000}));
       sub.add_option("--first-seed", a->first_seed, "first seed (within the chosen range)")->capture_default_str();
       sub.add_flag("--held-out", a->held_out, "draw from the held-out seeds, which training never uses");
       sub.add_option("--gallery", a->gallery, "render every family: FILE.html (captioned) or FILE.png (one row per family)");
-      sub.add_option("--columns", a->columns, "gallery seeds per family")->capture_default_str();
+      sub.add_option("--columns", a->columns, "gallery seeds per family")
+          ->check(CLI::Range(1, 64))
+          ->capture_default_str();
       return [a] { return run_synth(*a); };
     });
 

@@ -32,7 +32,9 @@ const bool registered = cli::add_command(
       sub.add_option("meshes", a->meshes, "meshes to show");
       sub.add_option("--ref", a->ref, "reference mesh: shown first; others get metrics and flipped faces in red");
       sub.add_option("--points", a->points, "point cloud to show (.ply without faces, .xyz, .pts, .npy, .pcd; or any mesh: sampled by area)");
-      sub.add_option("--sample", a->sample, "points sampled when --points names a mesh")->capture_default_str();
+      sub.add_option("--sample", a->sample, "points sampled when --points names a mesh")
+          ->check(CLI::Range(int64_t{1}, int64_t{10000000}))
+          ->capture_default_str();
       sub.add_option("--gallery", a->gallery, "folder: a page of rendered thumbnails of every mesh in it");
       sub.add_option("--title", a->title, "page title");
       sub.add_option("-o,--out", a->out, "output HTML")->required();

@@ -115,6 +115,34 @@ TEST(Cli, BadMeshInputs) {
   expect_one_line_error(test::cli() + " tokenize " + dir + "/bowtie.obj -o " + out, "boundary fans", out);
 }
 
+// Counts a user types are bounded before any work: each once ran out of memory, ran for hours
+// or did nothing with exit 0 (issue "hostile inputs, round two"). Exit 2, one line naming the
+// option, nothing written.
+TEST(Cli, CountOptionsAreBoundedBeforeAnyWork) {
+  const std::string dir = test::temp_dir(), src = test::fixtures_dir() + "/dataset/corpus";
+  const struct {
+    std::string args, option, out;
+  } cases[] = {
+      {"view " + nut() + " --points " + nut() + " --sample 1000000000 -o " + dir + "/v.html", "--sample", dir + "/v.html"},
+      {"dataset synth --count 1000000000000 -o " + dir + "/s", "--count", dir + "/s"},
+      {"dataset synth --count -5 -o " + dir + "/s", "--count", dir + "/s"},
+      {"dataset synth --gallery " + dir + "/g.png --columns 100000000", "--columns", dir + "/g.png"},
+      {"dataset synth --gallery " + dir + "/g.png --columns -1", "--columns", dir + "/g.png"},
+      {"dataset build " + src + " -o " + dir + "/b --min-faces -3", "--min-faces", dir + "/b"},
+      {"dataset build " + src + " -o " + dir + "/b --max-faces -1", "--max-faces", dir + "/b"},
+      {"dataset build " + src + " -o " + dir + "/b --threads 100000", "--threads", dir + "/b"},
+      {"dataset export " + src + " -o " + dir + "/e --limit -1", "--limit", dir + "/e"},
+  };
+  for (const auto& c : cases) {
+    std::string out;
+    EXPECT_EQ(test::run(test::cli() + " " + c.args, &out), 2) << c.args << "\n" << out;
+    EXPECT_EQ(out.rfind("treemesh: error: ", 0), 0u) << out;
+    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+    EXPECT_NE(out.find(c.option), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(c.out)) << c.args;
+  }
+}
+
 TEST(Cli, WrongBitDepthIsAUsageError) {
   std::string out;
   EXPECT_NE(test::run(test::cli() + " tokenize --bits 12 " + nut() + " -o /tmp/x.json", &out), 0);
