@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "treemesh/data/stats.hpp"
 #include "treemesh/mesh/io.hpp"
 
@@ -13,13 +14,15 @@ const bool registered = treemesh::cli::add_command(
       auto dir = std::make_shared<std::string>();
       auto svg = std::make_shared<std::string>();
       sub.add_option("dataset", *dir, "DATASET folder")->required();
-      sub.add_option("--svg", *svg, "write the plot here (default DATASET/stats.svg)");
+      sub.add_option("--svg", *svg, "also write the histograms as an SVG plot here (the dataset folder is only read)");
       return [dir, svg] {
+        if (!svg->empty()) treemesh::cli::check_output_file(*svg, {}, {"svg"});
         auto d = treemesh::Dataset::open(*dir);
         std::printf("%s", treemesh::dataset_stats_text(d).c_str());
-        std::string out = svg->empty() ? (std::filesystem::path(*dir) / "stats.svg").string() : *svg;
-        treemesh::write_file_atomic(out, treemesh::dataset_stats_svg(d));
-        std::printf("plot: %s\n", out.c_str());
+        if (!svg->empty()) {
+          treemesh::write_file_atomic(*svg, treemesh::dataset_stats_svg(d));
+          std::printf("plot: %s\n", svg->c_str());
+        }
         return 0;
       };
     });

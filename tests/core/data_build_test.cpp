@@ -402,9 +402,14 @@ TEST(DatasetCli, StatsAndBadInput) {
                     " --max-faces 1000 -q > " + (dir.string() + ".out") + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   EXPECT_NE(slurp(dir.string() + ".out").find("rejection reason"), std::string::npos);
+  // stats only reads the dataset; the plot goes where --svg says
   cmd = cli + " dataset stats " + dir.string() + " > " + dir.string() + ".out 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
-  EXPECT_TRUE(fs::exists(dir / "stats.svg"));
+  EXPECT_FALSE(fs::exists(dir / "stats.svg"));
+  cmd = cli + " dataset stats " + dir.string() + " --svg " + dir.string() + ".svg > " + dir.string() + ".out 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_TRUE(fs::exists(dir.string() + ".svg"));
+  fs::remove(dir.string() + ".svg");
   cmd = cli + " dataset build /nonexistent/meshes -o " + dir.string() + "2 > " + dir.string() + ".out 2>&1";
   EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 1);
   EXPECT_NE(slurp(dir.string() + ".out").find("treemesh: error: /nonexistent/meshes: no such"), std::string::npos);
