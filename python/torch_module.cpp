@@ -65,6 +65,26 @@ std::shared_ptr<Cached> model_for(const std::string& spec, const std::string& dt
   return slot;
 }
 
+// points (#points by 3 numbers, finite) as Point3f rows (the GIL must be held). [O(points)]
+std::vector<Point3f> points_from(const py::handle& points_obj) {
+  auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(points_obj);
+  if (!a || a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) < 1)
+    raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array");
+  std::vector<Point3f> pts(size_t(a.shape(0)));
+  std::memcpy(pts.data(), a.data(), pts.size() * sizeof(Point3f));
+  for (size_t i = 0; i < pts.size(); ++i)
+    for (float c : pts[i])
+      if (!std::isfinite(c)) raise(PyExc_ValueError, "points[" + std::to_string(i) + "] is not finite");
+  return pts;
+}
+
+// The arguments every decoding call checks before it loads anything. [O(1)]
+void check_decode_arguments(const std::string& dtype, int64_t max_steps, int64_t max_faces) {
+  if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
+    raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
+  if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
+}
+
 // V (#V by 3 numbers) and F (#F by 3 indices) as a checked Mesh (the GIL must be held).
 Mesh mesh_from(const py::handle& V, const py::handle& F) {
   auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(V);
@@ -137,17 +157,8 @@ PYBIND11_MODULE(_torch, m) {
          int64_t max_steps, int64_t max_faces, int top_k, double temperature, bool paper, double n_eos, bool greedy,
          bool ignore_eos, bool reference_resampling, const std::string& dtype, const std::string& up, bool normalize,
          bool fix, int threads) {
-        auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(points_obj);
-        if (!a || a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) < 1)
-          raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array");
-        std::vector<Point3f> pts(size_t(a.shape(0)));
-        std::memcpy(pts.data(), a.data(), pts.size() * sizeof(Point3f));
-        for (size_t i = 0; i < pts.size(); ++i)
-          for (float c : pts[i])
-            if (!std::isfinite(c)) raise(PyExc_ValueError, "points[" + std::to_string(i) + "] is not finite");
-        if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
-          raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
-        if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
+        std::vector<Point3f> pts = points_from(points_obj);
+        check_decode_arguments(dtype, max_steps, max_faces);
         if (samples < 1 || samples > kDecodeBatchRows || best_of < 0 || best_of > kDecodeBatchRows)
           raise(PyExc_ValueError, "samples and best_of must be at most " + std::to_string(kDecodeBatchRows));
         if (best_of > 0 && samples > 1) raise(PyExc_ValueError, "give samples or best_of, not both");
@@ -231,20 +242,11 @@ PYBIND11_MODULE(_torch, m) {
         }
         std::vector<Point3f> pts;
         if (!points_obj.is_none()) {
-          auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(points_obj);
-          if (!a || a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) < 1)
-            raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array");
-          pts.resize(size_t(a.shape(0)));
-          std::memcpy(pts.data(), a.data(), pts.size() * sizeof(Point3f));
-          for (size_t i = 0; i < pts.size(); ++i)
-            for (float c : pts[i])
-              if (!std::isfinite(c)) raise(PyExc_ValueError, "points[" + std::to_string(i) + "] is not finite");
+          pts = points_from(points_obj);
         } else if (!remesh) {
           raise(PyExc_ValueError, "complete needs the whole object's points");
         }
-        if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
-          raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
-        if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
+        check_decode_arguments(dtype, max_steps, max_faces);
         if (samples < 1 || samples > kDecodeBatchRows)
           raise(PyExc_ValueError, "samples must be in 1.." + std::to_string(kDecodeBatchRows));
         std::string message;
