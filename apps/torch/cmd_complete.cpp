@@ -35,12 +35,6 @@ struct CompleteArgs {
   SamplingParams sampler;
 };
 
-// Sample k's file of --samples N: OUT_k.EXT. [O(1)]
-std::string sample_file(const std::string& output, int64_t k) {
-  const std::filesystem::path p(output);
-  return (p.parent_path() / (p.stem().string() + "_" + std::to_string(k) + p.extension().string())).string();
-}
-
 // --region: "0-99,250" or "@FILE" (indices separated by commas, spaces or newlines).
 std::vector<uint8_t> parse_region(const std::string& spec, int64_t faces) {
   std::string list = spec;
@@ -85,7 +79,7 @@ int run_completion(CompleteArgs a, bool remesh) {
   check_mesh_output_path(a.output);
   std::vector<std::string> inputs{a.input};
   if (!a.points_file.empty()) inputs.push_back(a.points_file);
-  for (int64_t k = 0; k < a.samples; ++k) check_output_file(a.samples > 1 ? sample_file(a.output, k) : a.output, inputs, {});
+  for (int64_t k = 0; k < a.samples; ++k) check_output_file(a.samples > 1 ? sample_path(a.output, k) : a.output, inputs, {});
   const Mesh mesh = read_mesh(a.input);
   if (mesh.F.empty()) fail("{}: the mesh has no faces", a.input);
   std::vector<uint8_t> region;
@@ -126,7 +120,7 @@ int run_completion(CompleteArgs a, bool remesh) {
   for (size_t k = 0; k < results.size(); ++k) {
     const CompletionSample& s = results[k];
     const JoinedMesh& j = s.joined;
-    const std::string path = a.samples > 1 ? sample_file(a.output, int64_t(k)) : a.output;
+    const std::string path = a.samples > 1 ? sample_path(a.output, int64_t(k)) : a.output;
     nlohmann::ordered_json seam;
     seam["open_edges"] = j.seam.open_edges;
     seam["joined"] = j.seam.joined;

@@ -60,12 +60,6 @@ struct Job {
   std::string input, output, points;
 };
 
-// Sample k's file of --samples N: OUT_k.EXT. [O(1)]
-std::string sample_path(const std::string& output, int64_t k) {
-  const fs::path p(output);
-  return (p.parent_path() / (p.stem().string() + "_" + std::to_string(k) + p.extension().string())).string();
-}
-
 bool is_input_file(const fs::path& p) {
   std::error_code ec;
   return fs::is_regular_file(p, ec) && format_of(p.string()) != nullptr;

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <cstdio>
 #include <string>
 
@@ -23,6 +24,11 @@ CLI::Option* add_threads_option(CLI::App& sub, int& threads) {
   return sub.add_option("--threads", threads, "LibTorch threads (0: $TREEMESH_THREADS, else every core)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+}
+
+std::string sample_path(const std::string& output, int64_t k) {
+  const std::filesystem::path p(output);
+  return (p.parent_path() / (p.stem().string() + "_" + std::to_string(k) + p.extension().string())).string();
 }
 
 namespace {

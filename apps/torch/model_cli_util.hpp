@@ -31,6 +31,9 @@ void add_model_options(CLI::App& sub, ModelArgs& a, const std::string& default_d
 // --n-eos, --greedy, --ignore-eos), written into `s` (which must outlive parsing).
 void add_sampling_options(CLI::App& sub, SamplingParams& s);
 
+// Sample k's file of --samples N: OUT_k.EXT. [O(1)]
+std::string sample_path(const std::string& output, int64_t k);
+
 // SIGINT / SIGTERM while a generation runs: they set interrupt() (generation stops and keeps
 // what it has) and code() gives the exit status they ask for (130 / 143; 0 for none). The
 // previous handlers come back when this goes. One at a time per process.
