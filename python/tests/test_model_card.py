@@ -52,7 +52,8 @@ def test_front_matter_has_the_hub_fields():
 
 
 def test_configs_hold_no_machine_paths():
-    for name in ("config.json", "config_stage3.json", "config_stage4.json", "config_stage5.json"):
+    for name in ("config.json", "config_stage3.json", "config_stage4.json", "config_stage5.json",
+                 "config_stage6.json"):
         with open(os.path.join(MODEL, name)) as f:
             cfg = json.load(f)
         for key, value in cfg.items():
