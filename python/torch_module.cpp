@@ -14,16 +14,17 @@
 #include <string>
 #include <vector>
 
-#include "treemesh/model/device.hpp"
+#include "treemesh/nn/device.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/mesh/orient.hpp"
 #include "treemesh/mesh/region.hpp"
-#include "treemesh/model/complete.hpp"
-#include "treemesh/model/generate.hpp"
-#include "treemesh/model/generation_pipeline.hpp"
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/nn/complete.hpp"
+#include "treemesh/nn/generate.hpp"
+#include "treemesh/nn/generation_pipeline.hpp"
+#include "treemesh/nn/model_weights.hpp"
 #include "treemesh/model/point_input.hpp"
+#include "treemesh/ckpt/model_lookup.hpp"
 #include "treemesh/util/install_paths.hpp"
 
 namespace py = pybind11;
@@ -219,7 +220,7 @@ PYBIND11_MODULE(_torch, m) {
       py::arg("ignore_eos") = false, py::arg("reference_resampling") = false, py::arg("dtype") = "bf16",
       py::arg("up") = "", py::arg("normalize") = true, py::arg("fix_normals") = true, py::arg("threads") = 0);
 
-  // complete(V, F, points, ...) and remesh(V, F, region, points, ...): model/complete.hpp.
+  // complete(V, F, points, ...) and remesh(V, F, region, points, ...): nn/complete.hpp.
   m.def(
       "complete",
       [](const py::handle& V, const py::handle& F, const py::handle& points_obj, const py::handle& region_obj,

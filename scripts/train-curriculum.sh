@@ -12,7 +12,8 @@
 # Env: TREEMESH (the binary; default build/apps/treemesh-full; run from a copy, since a
 # rebuild replaces the file under a running process), NICE (default 2), THREADS (default 2),
 # LR (default 3e-4; stage 6 used 1e-4), DATA (mix: a dataset folder, `treemesh dataset build`),
-# SYNTH_WEIGHT (mix: default 0.5).
+# SYNTH_WEIGHT (mix: default 0.5), SEED (default 0: data order and augmentation; give each stage
+# its own, or it draws the same meshes in the same order as the stage before).
 # fp32: on a CPU without AVX512-BF16, bf16 autocast trains many times slower (bench train).
 set -euo pipefail
 STAGE=${1:?stage: simple, all or mix}; RUN=${2:?run folder}; INIT=${3:?initial weights}; STEPS=${4:-1500}
@@ -32,4 +33,4 @@ if [ -f "$RUN/config.json" ]; then
 fi
 exec nice -n "${NICE:-2}" "$TM" train --out "$RUN" --synth "$FAMILIES" "${DATA_ARGS[@]}" --preset small-cpu \
   --init-weights "$INIT" --steps "$STEPS" --batch 8 --lr "${LR:-3e-4}" --warmup 20 --precision fp32 \
-  --threads "${THREADS:-2}" --checkpoint-every 50 --val-every 100 --val-samples 32 -q
+  --seed "${SEED:-0}" --threads "${THREADS:-2}" --checkpoint-every 50 --val-every 100 --val-samples 32 -q

@@ -1,17 +1,15 @@
-# treemesh_core: mesh pipeline, tokenizer, data and evaluation. No LibTorch.
+# treemesh_core: mesh pipeline, tokenizer, data, evaluation, checkpoints, the model's
+# description. No LibTorch: every folder of src/ but nn/ and train/ (LibTorch) and kernels/
+# (its own library, below).
 file(GLOB CORE_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/mesh/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/mesh/formats/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/util/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/token/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/data/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/ckpt/*.cpp)
-# The model's sizes and state-dict layout need no LibTorch: they live in the core library so
-# that checkpoint tools, inspect-model and config checks stay light.
-set(MODEL_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/model/model_config.cpp)
-list(APPEND CORE_SOURCES ${MODEL_CORE_SOURCES})
+  ${CMAKE_CURRENT_SOURCE_DIR}/ckpt/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/model/*.cpp)
 # Open3D is not part of the core: see treemesh_open3d below.
 set(OPEN3D_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/eval/reconstruct_open3d.cpp)
 list(REMOVE_ITEM CORE_SOURCES ${OPEN3D_SOURCES})
@@ -83,14 +81,14 @@ target_include_directories(treemesh_kernels PUBLIC $<BUILD_INTERFACE:${PROJECT_S
 # The splitter's OpenMP region runs in the caller's libgomp (the one LibTorch uses).
 target_link_libraries(treemesh_kernels PUBLIC OpenMP::OpenMP_CXX)
 
-# treemesh_torch: model, checkpoints, generation, training (LibTorch).
+# treemesh_torch: the modules, KV cache, generation, weights loading (nn/) and training
+# (train/), on LibTorch.
 if(TREEMESH_WITH_TORCH)
   # GLOBAL: apps/ and tests/ link treemesh_torch, whose usage names the imported torch targets
   find_package(Torch REQUIRED GLOBAL)
   file(GLOB TORCH_SOURCES CONFIGURE_DEPENDS
-    ${CMAKE_CURRENT_SOURCE_DIR}/model/*.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/nn/*.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/train/*.cpp)
-  list(REMOVE_ITEM TORCH_SOURCES ${MODEL_CORE_SOURCES})
   if(TORCH_SOURCES)
     add_library(treemesh_torch STATIC ${TORCH_SOURCES})
     target_link_libraries(treemesh_torch PUBLIC treemesh_core ${TORCH_LIBRARIES})
@@ -110,8 +108,8 @@ if(TREEMESH_WITH_TORCH)
       endif()
     endforeach()
     target_compile_options(treemesh_torch PRIVATE -Wno-unused-parameter -Wno-sign-compare)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
-      target_precompile_headers(treemesh_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/model/torch_pch.hpp)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nn/torch_pch.hpp)
+      target_precompile_headers(treemesh_torch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/nn/torch_pch.hpp)
     endif()
     # The decode kernels (treemesh_kernels) split rows with OpenMP directly.
     target_link_libraries(treemesh_torch PUBLIC treemesh_kernels)

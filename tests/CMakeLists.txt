@@ -46,3 +46,14 @@ if(TREEMESH_WITH_TORCH AND TARGET treemesh_torch)
   # own time limit, since they share the 2 cores with the rest of the suite under ctest -j.
   treemesh_torch_test_program(treemesh_slow_tests slow slow TIMEOUT 2400)
 endif()
+
+# The library layers (scripts/check-layers.py): no include runs to the same or a higher
+# layer, and the core's folders include no LibTorch header.
+find_program(TREEMESH_LAYERS_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT TREEMESH_LAYERS_PYTHON)
+  find_program(TREEMESH_LAYERS_PYTHON NAMES python3)
+endif()
+if(TREEMESH_LAYERS_PYTHON)
+  add_test(NAME layout.layers COMMAND ${TREEMESH_LAYERS_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py ${PROJECT_SOURCE_DIR})
+  set_tests_properties(layout.layers PROPERTIES LABELS core)
+endif()

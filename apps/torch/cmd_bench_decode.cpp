@@ -12,8 +12,8 @@
 #include "model_cli_util.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/kernels/gemv.hpp"
-#include "treemesh/model/device.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/device.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 namespace treemesh::cli {
 namespace {

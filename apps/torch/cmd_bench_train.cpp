@@ -17,9 +17,9 @@
 #include "model_cli_util.hpp"
 #include "treemesh/data/dataset.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/device.hpp"
+#include "treemesh/nn/device.hpp"
 #include "treemesh/model/model_config.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 #include "treemesh/train/sample_loader.hpp"
 #include "treemesh/train/trainer.hpp"
 

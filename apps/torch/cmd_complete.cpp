@@ -1,5 +1,5 @@
 // treemesh complete PARTIAL --points CLOUD -o OUT: the partial mesh's faces kept exactly and
-// the rest generated from the full object's point cloud (model/complete.hpp).
+// the rest generated from the full object's point cloud (nn/complete.hpp).
 // treemesh remesh MESH --region FACES | --box ... -o OUT: a region's faces regenerated, the
 // rest kept exactly. Both write atomically, report the seam, and on SIGINT / SIGTERM write
 // what exists and exit 130 / 143.
@@ -19,7 +19,7 @@
 #include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/mesh/region.hpp"
-#include "treemesh/model/complete.hpp"
+#include "treemesh/nn/complete.hpp"
 #include "treemesh/model/point_input.hpp"
 #include "treemesh/version.hpp"
 

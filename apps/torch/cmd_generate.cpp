@@ -28,8 +28,8 @@
 #include "treemesh/mesh/orient.hpp"
 #include "treemesh/mesh/sampling.hpp"
 #include "treemesh/token/tree_sequence.hpp"
-#include "treemesh/model/generate.hpp"
-#include "treemesh/model/generation_pipeline.hpp"
+#include "treemesh/nn/generate.hpp"
+#include "treemesh/nn/generation_pipeline.hpp"
 #include "treemesh/model/point_input.hpp"
 
 namespace fs = std::filesystem;

@@ -23,7 +23,7 @@
 #include "treemesh/model/point_input.hpp"
 #include "treemesh/util/safetensors_writer.hpp"
 #include "options.hpp"
-#include "treemesh/model/training_forward.hpp"
+#include "treemesh/nn/training_forward.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 
 namespace treemesh::cli {
@@ -99,12 +99,12 @@ void write_dump(const std::string& path, const Scored& s, const TrainingBatch& b
                 const std::string& model) {
   auto f32 = [](const std::string& name, torch::Tensor t) {
     t = t.squeeze(0).to(torch::kCPU, torch::kFloat).contiguous();
-    SafetensorsEntry e{name, "F32", t.sizes().vec(), std::string(static_cast<const char*>(t.data_ptr()), t.nbytes())};
+    SafetensorsEntry e{name, DType::Float32, t.sizes().vec(), std::string(static_cast<const char*>(t.data_ptr()), t.nbytes())};
     return e;
   };
   auto i64 = [](const std::string& name, torch::Tensor t) {
     t = t.squeeze(0).to(torch::kCPU, torch::kLong).contiguous();
-    SafetensorsEntry e{name, "I64", t.sizes().vec(), std::string(static_cast<const char*>(t.data_ptr()), t.nbytes())};
+    SafetensorsEntry e{name, DType::Int64, t.sizes().vec(), std::string(static_cast<const char*>(t.data_ptr()), t.nbytes())};
     return e;
   };
   std::vector<SafetensorsEntry> entries = {

@@ -18,7 +18,7 @@
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
 #include "treemesh/model/model_config.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 #include "treemesh/train/distributed.hpp"
 #include "treemesh/train/export_weights.hpp"
 #include "treemesh/train/trainer.hpp"

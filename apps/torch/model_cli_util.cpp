@@ -1,7 +1,7 @@
 // Shared model CLI helpers.
 #include "model_cli_util.hpp"
 
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 #include <unistd.h>
 
@@ -14,8 +14,9 @@
 #include <fmt/format.h>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/device.hpp"
-#include "treemesh/model/generation_pipeline.hpp"
+#include "treemesh/nn/device.hpp"
+#include "treemesh/nn/generation_pipeline.hpp"
+#include "treemesh/ckpt/model_lookup.hpp"
 #include "treemesh/util/install_paths.hpp"
 
 namespace treemesh::cli {

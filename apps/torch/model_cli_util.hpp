@@ -8,10 +8,10 @@
 #include <CLI/CLI.hpp>
 #include <torch/types.h>
 
-#include "treemesh/model/device.hpp"  // parse_device
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/nn/device.hpp"  // parse_device
+#include "treemesh/nn/model_weights.hpp"
 #include "treemesh/model/sampler.hpp"
-#include "treemesh/model/generate.hpp"
+#include "treemesh/nn/generate.hpp"
 
 namespace treemesh::cli {
 
@@ -55,7 +55,7 @@ class StopSignals {
 // the first face is made (what a supervising script waits for), then one every 5 s. [O(1)]
 std::function<void(const GenerateProgress&)> progress_printer(int64_t samples);
 
-// Resolves --model (install_paths.hpp: resolve_model), prints the chosen file and how it was
+// Resolves --model (ckpt/model_lookup.hpp: resolve_model), prints the chosen file and how it was
 // chosen to stderr once ("model: PATH (installed default)") unless quiet, sets the threads
 // and loads it; `chosen`, when given, receives the resolved file. Throws Error.
 LoadedModel load_cli_model(const ModelArgs& a, bool quiet = false, std::string* chosen = nullptr);

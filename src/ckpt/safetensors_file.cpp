@@ -22,15 +22,6 @@
 namespace treemesh {
 namespace {
 
-struct DTypeName {
-  DType dtype;
-  const char* name;
-};
-constexpr DTypeName kNames[] = {
-    {DType::Float32, "F32"}, {DType::Float16, "F16"}, {DType::BFloat16, "BF16"}, {DType::Float64, "F64"},
-    {DType::Int64, "I64"},   {DType::Int32, "I32"},   {DType::Int16, "I16"},     {DType::Int8, "I8"},
-    {DType::UInt8, "U8"},    {DType::Bool, "BOOL"},
-};
 
 
 // A header number that must be a non-negative integer (JSON also has -1, 2.5 and 1e3, and a
@@ -81,18 +72,6 @@ SafetensorsTensor parse_entry(const std::string& path, const std::string& name, 
 }
 
 }  // namespace
-
-const char* safetensors_dtype_name(DType t) {
-  for (const auto& n : kNames)
-    if (n.dtype == t) return n.name;
-  fail("safetensors: no name for dtype {}", dtype_name(t));
-}
-
-std::optional<DType> dtype_from_safetensors(const std::string& name) {
-  for (const auto& n : kNames)
-    if (name == n.name) return n.dtype;
-  return std::nullopt;
-}
 
 bool looks_like_safetensors(const unsigned char* head, size_t n) {
   if (n < 9) return false;
@@ -194,7 +173,7 @@ SafetensorsWriter::SafetensorsWriter(const std::string& path, const std::vector<
     : path_(path), out_(path) {
   std::vector<SafetensorsHeaderEntry> specs;
   for (const auto& t : tensors) {
-    specs.push_back({t.name, safetensors_dtype_name(t.dtype), t.shape});
+    specs.push_back({t.name, t.dtype, t.shape});
     sizes_.push_back(static_cast<uint64_t>(shape_numel(t.shape)) * static_cast<uint64_t>(dtype_size(t.dtype)));
     names_.push_back(t.name);
   }

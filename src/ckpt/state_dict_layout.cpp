@@ -5,7 +5,7 @@
 #include <unordered_map>
 
 #include "treemesh/error.hpp"
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 
 namespace treemesh {
 

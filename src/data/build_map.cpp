@@ -15,7 +15,7 @@
 #include "treemesh/data/debian_copyright.hpp"
 #include "treemesh/data/family.hpp"
 #include "treemesh/data/fetch.hpp"
-#include "treemesh/data/orient.hpp"
+#include "treemesh/data/repair.hpp"
 #include "treemesh/data/silhouette.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/formats/format_table.hpp"

@@ -1,5 +1,5 @@
-// Dataset repairs (orient.hpp); non-manifold edges come from the edge map.
-#include "treemesh/data/orient.hpp"
+// Dataset repairs (repair.hpp); non-manifold edges come from the edge map.
+#include "treemesh/data/repair.hpp"
 
 #include <algorithm>
 #include <array>

@@ -9,10 +9,10 @@ extern "C" {
 
 #include "treemesh/error.hpp"
 #include "treemesh/eval/baselines.hpp"
-#include "vec3_ops.hpp"
+#include "treemesh/mesh/vec3.hpp"
 
 namespace treemesh::eval {
-using namespace detail;
+using namespace treemesh::vec3;
 
 #ifdef TREEMESH_HAVE_QHULL
 

@@ -6,10 +6,10 @@
 #include "treemesh/mesh/edge_map.hpp"
 #include "treemesh/mesh/weld.hpp"
 #include "treemesh/util/union_find.hpp"
-#include "vec3_ops.hpp"
+#include "treemesh/mesh/vec3.hpp"
 
 namespace treemesh::eval {
-using namespace detail;
+using namespace treemesh::vec3;
 
 MeshStats compute_mesh_stats(const Mesh& input) {
   MeshStats s;

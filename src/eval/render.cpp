@@ -6,10 +6,10 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/eval/metrics.hpp"
-#include "vec3_ops.hpp"
+#include "treemesh/mesh/vec3.hpp"
 
 namespace treemesh::eval {
-using namespace detail;
+using namespace treemesh::vec3;
 
 namespace {
 struct Camera {

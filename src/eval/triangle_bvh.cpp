@@ -5,10 +5,10 @@
 #include <unordered_map>
 #include <limits>
 
-#include "vec3_ops.hpp"
+#include "treemesh/mesh/vec3.hpp"
 
 namespace treemesh::eval {
-using namespace detail;
+using namespace treemesh::vec3;
 
 namespace {
 constexpr int32_t kLeafSize = 4;

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "treemesh/mesh/edge_map.hpp"
+#include "treemesh/mesh/vec3.hpp"
 
 namespace treemesh {
 
@@ -69,7 +70,7 @@ double signed_volume(const Mesh& m) {
   double v = 0;
   for (const Face& f : m.F) {
     const Vec3 &a = m.V[size_t(f[0])], &b = m.V[size_t(f[1])], &c = m.V[size_t(f[2])];
-    v += a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
+    v += vec3::dot(a, vec3::cross(b, c));  // a . (b x c): six times the signed volume
   }
   return v / 6.0;
 }

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "treemesh/error.hpp"
+#include "treemesh/mesh/vec3.hpp"
 
 namespace treemesh {
 
@@ -15,11 +16,7 @@ std::vector<Vec3> sample_surface_points(const Mesh& m, int64_t n, uint64_t seed,
   double total = 0;
   for (size_t f = 0; f < m.F.size(); ++f) {
     const Vec3 &a = m.V[m.F[f][0]], &b = m.V[m.F[f][1]], &c = m.V[m.F[f][2]];
-    double e1[3], e2[3];
-    for (int k = 0; k < 3; ++k) e1[k] = b[k] - a[k], e2[k] = c[k] - a[k];
-    double cx = e1[1] * e2[2] - e1[2] * e2[1], cy = e1[2] * e2[0] - e1[0] * e2[2],
-           cz = e1[0] * e2[1] - e1[1] * e2[0];
-    total += 0.5 * std::sqrt(cx * cx + cy * cy + cz * cz);
+    total += 0.5 * vec3::norm(vec3::cross(vec3::sub(b, a), vec3::sub(c, a)));
     cdf[f] = total;
   }
   if (!(total > 0)) fail("cannot sample points: the mesh has no surface area");

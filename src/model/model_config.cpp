@@ -9,43 +9,26 @@
 
 #include <nlohmann/json.hpp>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/error.hpp"
 
 namespace treemesh {
 
 void ModelConfig::validate_sizes() const {
-  auto need = [](bool ok, const char* what) {
-    if (!ok) fail("model config: {}", what);
-  };
-  need(width > 0, "width must be positive");
-  need(depth > 0, "depth must be positive");
-  need(heads > 0, "heads must be positive");
-  need(head_dim > 0, "head_dim must be positive");
-  need(point_width > 0, "point_width must be positive");
-  need(latent_queries > 0, "latent_queries must be positive");
-  need(latent_dim > 0, "latent_dim must be positive");
-  need(input_points > 0, "input_points must be positive");
-  need(quant_bits >= 1 && quant_bits <= 16, "quant_bits must be in 1..16");
-  need(max_seq_len > 3, "max_seq_len must be at least 4");
+  for_each_size_field(*this, [](const char* name, int64_t v, const ConfigFieldLimits& l) {
+    if (v >= l.shape_min && v <= l.shape_max) return;
+    if (l.shape_max != INT64_MAX) fail("model config: {} must be in {}..{}", name, l.shape_min, l.shape_max);
+    if (l.shape_min == 1) fail("model config: {} must be positive", name);
+    fail("model config: {} must be at least {}", name, l.shape_min);
+  });
 }
 
 void ModelConfig::validate() const {
   validate_sizes();
-  auto need = [](bool ok, const char* what) {
-    if (!ok) fail("model config: {}", what);
-  };
-  need(width <= 16384, "width must be in 1..16384");
-  need(depth <= 256, "depth must be in 1..256");
-  need(heads <= 256, "heads must be in 1..256");
-  need(head_dim <= 1024, "head_dim must be in 1..1024");
-  need(point_width <= 8192, "point_width must be in 1..8192");
-  need(latent_queries <= 65536, "latent_queries must be in 1..65536");
-  need(latent_dim <= 4096, "latent_dim must be in 1..4096");
-  need(input_points <= (1 << 22), "input_points must be in 1..4194304");
-  need(quant_bits >= 5 && quant_bits <= 10, "quant_bits must be in 5..10");
-  need(max_seq_len <= (1 << 22), "max_seq_len must be in 4..4194304");
-  need(width % 2 == 0, "width must be even (sinusoidal positions)");
+  for_each_size_field(*this, [](const char* name, int64_t v, const ConfigFieldLimits& l) {
+    if (v < l.run_min || v > l.run_max) fail("model config: {} must be in {}..{}", name, l.run_min, l.run_max);
+  });
+  if (width % 2 != 0) fail("model config: width must be even (sinusoidal positions)");
 }
 
 std::vector<float> point_embed_basis() {
@@ -103,16 +86,7 @@ ForwardFlops forward_flops(const ModelConfig& c, int64_t n) {
 
 std::string config_to_json(const ModelConfig& c) {
   nlohmann::ordered_json j;
-  j["width"] = c.width;
-  j["depth"] = c.depth;
-  j["heads"] = c.heads;
-  j["head_dim"] = c.head_dim;
-  j["point_width"] = c.point_width;
-  j["latent_queries"] = c.latent_queries;
-  j["latent_dim"] = c.latent_dim;
-  j["input_points"] = c.input_points;
-  j["quant_bits"] = c.quant_bits;
-  j["max_seq_len"] = c.max_seq_len;
+  for_each_size_field(c, [&](const char* name, auto v, const ConfigFieldLimits&) { j[name] = v; });
   j["up"] = to_string(c.up);
   return j.dump();
 }
@@ -132,16 +106,7 @@ ModelConfig config_from_json(const std::string& text, const std::string& where) 
       fail("{}: model config: '{}' = {} is out of range", where, key, v);
     field = static_cast<T>(v);
   };
-  get("width", c.width);
-  get("depth", c.depth);
-  get("heads", c.heads);
-  get("head_dim", c.head_dim);
-  get("point_width", c.point_width);
-  get("latent_queries", c.latent_queries);
-  get("latent_dim", c.latent_dim);
-  get("input_points", c.input_points);
-  get("quant_bits", c.quant_bits);
-  get("max_seq_len", c.max_seq_len);
+  for_each_size_field(c, [&](const char* name, auto& field, const ConfigFieldLimits&) { get(name, field); });
   if (auto it = j.find("up"); it != j.end()) {
     if (!it->is_string() || (*it != "y" && *it != "z")) fail("{}: model config: 'up' must be \"y\" or \"z\"", where);
     c.up = parse_up_axis(it->get<std::string>());

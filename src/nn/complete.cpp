@@ -1,5 +1,5 @@
 // Completion and region remeshing over generate_meshes.
-#include "treemesh/model/complete.hpp"
+#include "treemesh/nn/complete.hpp"
 
 #include "treemesh/error.hpp"
 #include "treemesh/eval/triangle_bvh.hpp"

@@ -1,13 +1,13 @@
 // A model's CPU decode path: its options, its int8 decode weights, and the linears and
 // products that the modules run through them (the GEMV kernels, or LibTorch, widened to fp32
 // where bf16 GEMMs are slow).
-#include "treemesh/model/decode_state.hpp"
+#include "treemesh/nn/decode_state.hpp"
 
 #include <algorithm>
 #include <cstdlib>
 #include <mutex>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/kernels/isa.hpp"
 

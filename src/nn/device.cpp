@@ -1,5 +1,5 @@
 // Devices and autocast for LibTorch 1.13 and 2.x (see device.hpp).
-#include "treemesh/model/device.hpp"
+#include "treemesh/nn/device.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,5 +1,5 @@
 // Generation loop of spec section 7 over the KV-cached decoder.
-#include "treemesh/model/generate.hpp"
+#include "treemesh/nn/generate.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,11 +1,11 @@
 // The generation pipeline of every front-end.
-#include "treemesh/model/generation_pipeline.hpp"
+#include "treemesh/nn/generation_pipeline.hpp"
 
 #include "treemesh/error.hpp"
 #include "treemesh/eval/metrics.hpp"
 #include "treemesh/mesh/formats/format_table.hpp"
 #include "treemesh/mesh/sampling.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 namespace treemesh {
 

@@ -1,5 +1,5 @@
 // KV cache storage: allocation and byte counts (the decoder writes and reads the slots).
-#include "treemesh/model/kv_cache.hpp"
+#include "treemesh/nn/kv_cache.hpp"
 
 #include <torch/torch.h>
 

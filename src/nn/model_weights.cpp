@@ -1,10 +1,10 @@
 // Weights loading with key/shape checks and config inference.
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/nn/model_weights.hpp"
 
 #include <map>
 
 #include "treemesh/error.hpp"
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/weights_file.hpp"

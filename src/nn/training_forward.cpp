@@ -1,7 +1,7 @@
 // Training forward: batch assembly and the reference's loss.
-#include "treemesh/model/training_forward.hpp"
+#include "treemesh/nn/training_forward.hpp"
 
-#include "treemesh/model/kv_cache.hpp"
+#include "treemesh/nn/kv_cache.hpp"
 
 #include <chrono>
 #include <cmath>

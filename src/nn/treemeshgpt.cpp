@@ -1,6 +1,6 @@
 // TreeMeshGPT modules: construction with the reference's key names, and one decoder layer
 // path for the full forward (prefix mask), the KV-cache prefill and a decoding step.
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 #include <algorithm>
 #include <cmath>

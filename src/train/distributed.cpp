@@ -6,7 +6,7 @@
 #include <string>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/device.hpp"
+#include "treemesh/nn/device.hpp"
 
 #if __has_include(<gloo/algorithm.h>)
 #define TREEMESH_HAVE_GLOO 1

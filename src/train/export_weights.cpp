@@ -4,8 +4,8 @@
 #include <nlohmann/json.hpp>
 
 #include "treemesh/error.hpp"
-#include "treemesh/ckpt/dtype.hpp"
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/util/dtype.hpp"
+#include "treemesh/nn/model_weights.hpp"
 
 namespace treemesh {
 

@@ -1,4 +1,5 @@
-// The training loop (see trainer.hpp for the run folder layout).
+// The training loop (see trainer.hpp for the run folder layout; its checkpoints:
+// run_checkpoint.cpp, its log and plot: run_log.cpp).
 #include "treemesh/util/json_limits.hpp"
 #include "treemesh/train/trainer.hpp"
 
@@ -19,13 +20,15 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
-#include "treemesh/model/device.hpp"
-#include "treemesh/model/model_weights.hpp"
-#include "treemesh/model/training_forward.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/device.hpp"
+#include "treemesh/nn/model_weights.hpp"
+#include "treemesh/nn/training_forward.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 #include "treemesh/train/distributed.hpp"
 #include "treemesh/train/loss_plot.hpp"
 #include "treemesh/train/sample_loader.hpp"
+#include "run_checkpoint.hpp"
+#include "run_log.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -66,248 +69,11 @@ struct LossSums {
   double ce() const { return mz() + my() + mx(); }
 };
 
-std::string pad_step(int64_t step) { return fmt::format("step-{:08d}", step); }
-
-void fsync_file(const fs::path& p) {
-  FILE* f = std::fopen(p.c_str(), "rb");
-  if (!f) return;
-  ::fsync(fileno(f));
-  std::fclose(f);
-}
-
-struct RunState {
-  int64_t step = 0;
-  int64_t samples_per_step = 0;
-  int world = 1;
-  uint64_t seed = 0;
-};
-
-// Writes an archive to `path` through our own writer. LibTorch's save_to(path) checks the
-// file position in the zip writer's destructor, so a full disk throws from a destructor and
-// aborts the process; here the writer always reports the bytes as taken, remembers the
-// first failure, and the failure becomes one Error after the archive is done. [O(bytes)]
-void save_archive(torch::serialize::OutputArchive& a, const fs::path& path) {
-  std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "wb"), std::fclose);
-  if (!f) fail("{}: cannot create: {}", path.string(), std::strerror(errno));
-  int error = 0;
-  a.save_to([&](const void* data, size_t n) -> size_t {
-    if (error == 0 && n > 0 && std::fwrite(data, 1, n, f.get()) != n) error = errno ? errno : EIO;
-    return n;
-  });
-  if (error == 0 && std::fflush(f.get()) != 0) error = errno ? errno : EIO;
-  if (std::fclose(f.release()) != 0 && error == 0) error = errno ? errno : EIO;
-  if (error != 0) {
-    std::error_code ec;
-    fs::remove(path, ec);
-    fail("{}: cannot write the checkpoint: {} (disk full?); the previous checkpoint is kept", path.string(),
-         std::strerror(error));
-  }
-}
-
-// The files of one checkpoint, into `tmp`. [O(parameters)]
-void write_checkpoint_files(const fs::path& tmp, int64_t step, TreeMeshGPT& model, torch::optim::AdamW& opt,
-                            const TrainConfig& cfg, int world) {
-  {
-    torch::serialize::OutputArchive a;
-    model->save(a);
-    save_archive(a, tmp / "model.pt");
-  }
-  {
-    torch::serialize::OutputArchive a;
-    opt.save(a);
-    save_archive(a, tmp / "optimizer.pt");
-  }
-  {
-    torch::serialize::OutputArchive a;
-    a.write("cpu_rng_state", at::detail::getDefaultCPUGenerator().get_state());
-    save_archive(a, tmp / "rng.pt");
-  }
-  json st;
-  st["step"] = step;
-  st["samples_per_step"] = cfg.samples_per_step(world);
-  st["world"] = world;
-  st["seed"] = cfg.seed;
-  st["samples_seen"] = step * cfg.samples_per_step(world);
-  st["model"] = json::parse(config_to_json(cfg.model));
-  write_file_atomic((tmp / "state.json").string(), st.dump(2) + "\n");
-  for (auto* f : {"model.pt", "optimizer.pt", "rng.pt"}) fsync_file(tmp / f);
-}
-
-void save_checkpoint(const fs::path& out, int64_t step, TreeMeshGPT& model, torch::optim::AdamW& opt,
-                     const TrainConfig& cfg, int world) {
-  const fs::path dir = out / "checkpoints";
-  fs::create_directories(dir);
-  const fs::path tmp = dir / fmt::format(".tmp-{}-{}", pad_step(step), ::getpid());
-  fs::remove_all(tmp);
-  fs::create_directories(tmp);
-  try {
-    write_checkpoint_files(tmp, step, model, opt, cfg, world);
-  } catch (...) {
-    std::error_code ec;
-    fs::remove_all(tmp, ec);  // no half-written folder is left behind
-    throw;
-  }
-  const fs::path final_dir = dir / pad_step(step);
-  fs::remove_all(final_dir);
-  fs::rename(tmp, final_dir);
-  json ptr;
-  ptr["step"] = step;
-  ptr["dir"] = (fs::path("checkpoints") / pad_step(step)).string();
-  write_file_atomic((out / "checkpoint.json").string(), ptr.dump() + "\n");
-  // keep the newest `keep_checkpoints` complete folders
-  std::vector<fs::path> all;
-  for (auto& e : fs::directory_iterator(dir))
-    if (e.is_directory() && e.path().filename().string().rfind("step-", 0) == 0) all.push_back(e.path());
-  std::sort(all.begin(), all.end());
-  for (size_t i = 0; i + size_t(cfg.keep_checkpoints) < all.size(); ++i) fs::remove_all(all[i]);
-}
-
-void load_checkpoint(const fs::path& ckpt, TreeMeshGPT& model, torch::optim::AdamW& opt, const TrainConfig& cfg,
-                     int world, int64_t& step) {
-  json st;
-  try {
-    st = parse_untrusted_json(read_file((ckpt / "state.json").string()), (ckpt / "state.json").string());
-    step = st.at("step").get<int64_t>();
-    if (config_from_json(st.at("model").dump(), ckpt.string()) != cfg.model)
-      fail("{}: checkpoint model config differs from the run's config", ckpt.string());
-    if (st.at("samples_per_step").get<int64_t>() != cfg.samples_per_step(world))
-      fail("{}: checkpoint was written with {} samples per step, this run has {} (batch x accumulate x world)",
-           ckpt.string(), st.at("samples_per_step").get<int64_t>(), cfg.samples_per_step(world));
-  } catch (const json::exception& e) {
-    fail("{}/state.json: {}", ckpt.string(), e.what());
-  }
-  try {
-    const torch::Device device = model->dtype_probe().device();  // a checkpoint resumes on any device
-    torch::serialize::InputArchive a;
-    a.load_from((ckpt / "model.pt").string(), device);
-    model->load(a);
-    torch::serialize::InputArchive o;
-    o.load_from((ckpt / "optimizer.pt").string(), device);
-    opt.load(o);
-    torch::serialize::InputArchive r;
-    r.load_from((ckpt / "rng.pt").string());
-    torch::Tensor rng;
-    r.read("cpu_rng_state", rng);
-    at::Generator gen = at::detail::getDefaultCPUGenerator();
-    gen.set_state(rng);
-  } catch (const c10::Error& e) {
-    fail("{}: cannot load checkpoint: {}", ckpt.string(), e.what_without_backtrace());
-  }
-}
-
-json step_json(const StepRecord& r) {
-  json j;
-  j["type"] = "train";
-  j["step"] = r.step;
-  j["loss"] = r.loss;
-  j["z"] = r.z;
-  j["y"] = r.y;
-  j["x"] = r.x;
-  j["latent_l2"] = r.latent_l2;
-  j["lr"] = r.lr;
-  j["grad_norm"] = r.grad_norm;
-  j["tokens"] = r.tokens;
-  j["tokens_per_s"] = r.tokens_per_s;
-  j["seconds"] = r.seconds;
-  j["loader_wait_s"] = r.wait_seconds;
-  j["padded_tokens"] = r.padded_tokens;
-  j["gflops"] = r.flops / 1e9 / std::max(1e-9, r.seconds);
-  j["phases_s"] = {{"batch", r.batch_s},     {"encoder", r.encoder_s},   {"embed", r.embed_s},
-                   {"decoder", r.decoder_s}, {"heads", r.heads_s},       {"backward", r.backward_s},
-                   {"optimizer", r.optimizer_s}};
-  return j;
-}
-
-json val_json(const ValRecord& r) {
-  json j;
-  j["type"] = "val";
-  j["step"] = r.step;
-  j["loss"] = r.loss;
-  j["z"] = r.z;
-  j["y"] = r.y;
-  j["x"] = r.x;
-  j["samples"] = r.samples;
-  auto put = [&](const char* key, double v) {
-    if (std::isfinite(v)) j[key] = v;
-  };
-  put("nll_stop", r.nll_stop);
-  put("nll_copy", r.nll_copy);
-  put("nll_new", r.nll_new);
-  put("nll_eos", r.nll_eos);
-  put("gain_other_cloud", r.gain_other_cloud);
-  put("gain_zero_latents", r.gain_zero_latents);
-  return j;
-}
-
-// Keeps the log lines up to `step` (a resumed run rewrites what came after its checkpoint).
-void truncate_log(const fs::path& log, int64_t step) {
-  if (!fs::exists(log)) return;
-  std::ifstream in(log);
-  std::string line, kept;
-  while (std::getline(in, line)) {
-    try {
-      auto j = parse_untrusted_json(line, log.string());
-      if (j.value("step", int64_t{0}) <= step) kept += line + "\n";
-    } catch (const std::exception&) {
-      // a torn last line of a killed run: dropped
-    }
-  }
-  write_file_atomic(log.string(), kept);
-}
-
-// loss.svg: the train and validation loss, and beside it the validation signals (NLL per
-// position by target kind; point-cloud gains on a second panel scale). [O(log lines)]
-void write_plot(const fs::path& out) {
-  std::ifstream in(out / "log.jsonl");
-  LossSeries tr{"train", "#1f77b4", {}, true}, va{"validation", "#d62728", {}, false};
-  std::vector<LossSeries> kinds = {{"val copy", "#9467bd", {}, false},
-                                   {"val new", "#8c564b", {}, false},
-                                   {"val stop", "#2ca02c", {}, false}};
-  std::vector<LossSeries> gains = {{"other cloud", "#ff7f0e", {}, false}, {"zero latents", "#17becf", {}, false}};
-  const char* kind_keys[] = {"nll_copy", "nll_new", "nll_stop"};
-  const char* gain_keys[] = {"gain_other_cloud", "gain_zero_latents"};
-  std::string line;
-  while (std::getline(in, line)) {
-    try {
-      auto j = parse_untrusted_json(line, "log.jsonl");
-      const double step = j.at("step").get<double>();
-      const bool val = j.value("type", "") == "val";
-      (val ? va : tr).points.emplace_back(step, j.at("loss").get<double>());
-      if (!val) continue;
-      for (size_t i = 0; i < kinds.size(); ++i)
-        if (j.contains(kind_keys[i])) kinds[i].points.emplace_back(step, j[kind_keys[i]].get<double>());
-      for (size_t i = 0; i < gains.size(); ++i)
-        if (j.contains(gain_keys[i])) gains[i].points.emplace_back(step, j[gain_keys[i]].get<double>());
-    } catch (const std::exception&) {
-    }
-  }
-  const std::string name = out.filename().string();
-  std::vector<LossSeries> left = {tr, va};
-  for (auto& k : kinds)
-    if (!k.points.empty()) left.push_back(k);
-  std::string svg = loss_plot_svg(left, "treemesh train: " + name, 800, 450, "NLL per position");
-  if (!gains[0].points.empty() || !gains[1].points.empty())
-    svg = svg_side_by_side({svg, loss_plot_svg(gains, "point-cloud gain (val NLL, other - own)", 800, 450,
-                                               "nats per position", false)},
-                           800, 450);
-  write_file_atomic((out / "loss.svg").string(), svg);
-}
-
 std::string format_duration(double s) {
   if (!(s >= 0) || s > 1e8) return "?";
   const int64_t t = int64_t(s);
   if (t >= 3600) return fmt::format("{}h{:02d}m", t / 3600, (t / 60) % 60);
   return fmt::format("{}m{:02d}s", t / 60, t % 60);
-}
-
-// The run folder before step 1: created, rid of the temporary folders of a run killed while
-// saving a checkpoint, with this run's config.json. [O(files in checkpoints/)]
-void prepare_run_folder(const fs::path& out, const TrainConfig& cfg) {
-  fs::create_directories(out);
-  if (fs::exists(out / "checkpoints"))
-    for (auto& e : fs::directory_iterator(out / "checkpoints"))
-      if (e.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(e.path());
-  write_file_atomic((out / "config.json").string(), train_config_to_json(cfg));
 }
 
 // Weights only from cfg.init_weights (a warm start: the optimizer stays fresh). The file's
@@ -666,7 +432,7 @@ struct TrainRun {
     if (vr.samples == 0) return;
     if (cfg.val_signals) fill_signals(by_cloud, group, vr);
     if (lead) {
-      std::ofstream(out / "log.jsonl", std::ios::app) << val_json(vr).dump() << "\n";
+      append_log_record(out / "log.jsonl", val_json(vr));
       if (cfg.progress) {
         std::fprintf(stderr, "\nval  step %lld: loss %.4f (z %.4f y %.4f x %.4f) on %lld samples\n",
                      (long long)at_step, vr.loss, vr.z, vr.y, vr.x, (long long)vr.samples);
@@ -686,8 +452,8 @@ struct TrainRun {
     last_checkpoint = step;
     if (lead) {
       save_checkpoint(out, step, model, opt, cfg, world);
-      write_plot(out);
-      result.checkpoint = (out / "checkpoints" / pad_step(step)).string();
+      write_loss_plot(out);
+      result.checkpoint = (out / "checkpoints" / checkpoint_dir_name(step)).string();
     }
     if (group) group->barrier();
   }
@@ -743,18 +509,6 @@ TrainConfig read_run_config(const std::string& out) {
   return train_config_from_json(read_file(p), p);
 }
 
-std::string latest_checkpoint(const std::string& out, int64_t* step) {
-  const fs::path p = fs::path(out) / "checkpoint.json";
-  if (!fs::exists(p)) return "";
-  try {
-    auto j = parse_untrusted_json(read_file(p.string()), p.string());
-    if (step) *step = j.at("step").get<int64_t>();
-    return (fs::path(out) / j.at("dir").get<std::string>()).string();
-  } catch (const json::exception& e) {
-    fail("{}: {}", p.string(), e.what());
-  }
-}
-
 TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std::string& out_str, bool resume,
                         ProcessGroup* group, const TrainHooks& hooks) {
   validate(cfg);
@@ -799,7 +553,7 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
     result.steps.push_back(r);
     if (hooks.on_step) hooks.on_step(r);
     if (run.lead) {
-      std::ofstream(run.out / "log.jsonl", std::ios::app) << step_json(r).dump() << "\n";
+      append_log_record(run.out / "log.jsonl", step_json(r));
       if (cfg.progress) {
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
         const std::string line = progress_line(cfg, result, r, elapsed, first_step);

@@ -1,11 +1,13 @@
 // DType names and sizes, and the fp32 <-> fp16 / bf16 / fp64 conversions used when weights
 // are converted or loaded into a model of another precision.
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 
 #include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
+#include <string>
 
 #include "treemesh/error.hpp"
 
@@ -162,6 +164,33 @@ void convert_floats(DType from, const void* src, DType to, void* dst, size_t n) 
       store_float(to, load_float(from, s + i * si), d + i * di);
     }
   }
+}
+
+namespace {
+
+// The safetensors format's names for the element types.
+struct DTypeName {
+  DType dtype;
+  const char* name;
+};
+constexpr DTypeName kNames[] = {
+    {DType::Float32, "F32"}, {DType::Float16, "F16"}, {DType::BFloat16, "BF16"}, {DType::Float64, "F64"},
+    {DType::Int64, "I64"},   {DType::Int32, "I32"},   {DType::Int16, "I16"},     {DType::Int8, "I8"},
+    {DType::UInt8, "U8"},    {DType::Bool, "BOOL"},
+};
+
+}  // namespace
+
+const char* safetensors_dtype_name(DType t) {
+  for (const auto& n : kNames)
+    if (n.dtype == t) return n.name;
+  fail("safetensors: no name for dtype {}", dtype_name(t));
+}
+
+std::optional<DType> dtype_from_safetensors(const std::string& name) {
+  for (const auto& n : kNames)
+    if (name == n.name) return n.dtype;
+  return std::nullopt;
 }
 
 }  // namespace treemesh

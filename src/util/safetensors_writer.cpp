@@ -10,15 +10,6 @@
 
 namespace treemesh {
 
-namespace {
-int64_t dtype_size(const std::string& d) {
-  if (d == "F32" || d == "I32") return 4;
-  if (d == "I64" || d == "F64") return 8;
-  if (d == "BF16" || d == "F16" || d == "I16") return 2;
-  if (d == "U8" || d == "I8" || d == "BOOL") return 1;
-  fail("safetensors: unknown dtype '{}'", d);
-}
-}  // namespace
 
 std::string encode_safetensors_header(const std::vector<SafetensorsHeaderEntry>& entries,
                                       const std::map<std::string, std::string>& metadata) {
@@ -35,7 +26,7 @@ std::string encode_safetensors_header(const std::vector<SafetensorsHeaderEntry>&
       n *= uint64_t(d);
     }
     const uint64_t bytes = n * uint64_t(dtype_size(e.dtype));
-    header[e.name] = {{"dtype", e.dtype}, {"shape", e.shape}, {"data_offsets", {offset, offset + bytes}}};
+    header[e.name] = {{"dtype", safetensors_dtype_name(e.dtype)}, {"shape", e.shape}, {"data_offsets", {offset, offset + bytes}}};
     offset += bytes;
   }
   std::string text = header.dump();

@@ -9,7 +9,7 @@
 #include <map>
 
 #include "ckpt_test_util.hpp"
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/ckpt/int8_weights.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/weights_source.hpp"

@@ -29,6 +29,7 @@
 #include "treemesh/ckpt/model_store.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/util/http_fetch.hpp"
+#include "treemesh/ckpt/model_lookup.hpp"
 #include "treemesh/util/install_paths.hpp"
 #include "treemesh/util/sha256.hpp"
 

@@ -140,7 +140,7 @@ TEST(CkptSafetensors, ForeignFileInfersItsConfig) {
   WeightsSource pt = WeightsSource::open(fixture("tiny_fp16.pt"));
   std::vector<SafetensorsEntry> entries;
   for (const auto& t : pt.tensors()) {
-    SafetensorsEntry e{t.name, safetensors_dtype_name(t.dtype), t.shape, std::string(t.bytes(), '\0')};
+    SafetensorsEntry e{t.name, t.dtype, t.shape, std::string(t.bytes(), '\0')};
     pt.read(t, e.bytes.data(), e.bytes.size());
     entries.push_back(std::move(e));
   }
@@ -246,8 +246,8 @@ TEST(CkptSafetensors, WriterIsAtomicAndMatchesTheEncoder) {
     w.write_next(b.data(), 16);
     w.finish();
   }
-  const std::string want = encode_safetensors({{"a", "F32", {3}, std::string(reinterpret_cast<const char*>(a.data()), 12)},
-                                               {"b", "I64", {1, 2}, std::string(reinterpret_cast<const char*>(b.data()), 16)}},
+  const std::string want = encode_safetensors({{"a", DType::Float32, {3}, std::string(reinterpret_cast<const char*>(a.data()), 12)},
+                                               {"b", DType::Int64, {1, 2}, std::string(reinterpret_cast<const char*>(b.data()), 16)}},
                                               {{"k", "v"}});
   EXPECT_EQ(ckpt_test::slurp(path), want);
   SafetensorsFile f = SafetensorsFile::open(path);

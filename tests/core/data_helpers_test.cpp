@@ -3,7 +3,7 @@
 
 #include "treemesh/data/debian_copyright.hpp"
 #include "treemesh/data/family.hpp"
-#include "treemesh/data/orient.hpp"
+#include "treemesh/data/repair.hpp"
 #include "treemesh/data/silhouette.hpp"
 #include "treemesh/mesh/halfedge.hpp"
 #include "treemesh/mesh/orient.hpp"

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <map>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/model/model_config.hpp"
 

@@ -9,8 +9,8 @@
 #include "core/test_util.hpp"
 #include "torch/model_test_util.hpp"
 #include "torch/train_test_util.hpp"
-#include "treemesh/model/device.hpp"
-#include "treemesh/model/generate.hpp"
+#include "treemesh/nn/device.hpp"
+#include "treemesh/nn/generate.hpp"
 #include "treemesh/train/trainer.hpp"
 
 namespace treemesh {

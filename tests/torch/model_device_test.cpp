@@ -6,7 +6,7 @@
 #include <cstdlib>
 
 #include "treemesh/error.hpp"
-#include "treemesh/model/device.hpp"
+#include "treemesh/nn/device.hpp"
 #include "treemesh/train/distributed.hpp"
 #include "treemesh/train/train_config.hpp"
 

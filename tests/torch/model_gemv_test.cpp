@@ -15,7 +15,7 @@
 #include "treemesh/ckpt/int8_weights.hpp"
 #include "core/kernel_test_util.hpp"
 #include "treemesh/kernels/gemv.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 namespace treemesh {
 namespace {

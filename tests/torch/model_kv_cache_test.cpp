@@ -3,8 +3,8 @@
 
 #include "model_test_util.hpp"
 #include "treemesh/error.hpp"
-#include "treemesh/model/device.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/device.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 namespace treemesh {
 namespace {

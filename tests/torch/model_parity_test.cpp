@@ -2,8 +2,8 @@
 #include <gtest/gtest.h>
 
 #include "model_test_util.hpp"
-#include "treemesh/model/device.hpp"
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/nn/device.hpp"
+#include "treemesh/nn/model_weights.hpp"
 
 namespace treemesh {
 namespace {

@@ -7,8 +7,8 @@
 
 #include "treemesh/error.hpp"
 #include "treemesh/model/model_config.hpp"
-#include "treemesh/model/device.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/device.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 namespace treemesh {
 namespace {

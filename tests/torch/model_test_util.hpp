@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "treemesh/model/training_forward.hpp"
+#include "treemesh/nn/training_forward.hpp"
 #include "core/test_util.hpp"
 
 namespace treemesh::test {

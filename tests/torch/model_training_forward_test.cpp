@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "model_test_util.hpp"
-#include "treemesh/model/device.hpp"
+#include "treemesh/nn/device.hpp"
 #include "treemesh/error.hpp"
 
 namespace treemesh {

@@ -9,7 +9,7 @@
 #include "treemesh/ckpt/state_dict_layout.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
 #include "treemesh/ckpt/weights_source.hpp"
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/nn/model_weights.hpp"
 
 namespace treemesh {
 namespace {

@@ -25,10 +25,10 @@
 #include "treemesh/token/completion.hpp"
 #include "treemesh/mesh/formats/point_cloud.hpp"
 #include "treemesh/mesh/io.hpp"
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/nn/model_weights.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/mesh/sampling.hpp"
-#include "treemesh/model/generate.hpp"
+#include "treemesh/nn/generate.hpp"
 #include "treemesh/train/trainer.hpp"
 
 namespace treemesh {

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 
 namespace treemesh {
 

@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 
 namespace treemesh {
 

@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/util/file_io.hpp"
 
 namespace treemesh {
@@ -31,12 +31,6 @@ inline constexpr uint64_t kMaxSafetensorsHeader = uint64_t{100} << 20;
 // serialized: metadata values must be strings).
 inline constexpr const char* kSafetensorsConfigKey = "treemesh_config";
 
-// The format's dtype names: "F32", "F16", "BF16", "F64", "I64", "I32", "I16", "I8", "U8",
-// "BOOL". [O(1)]
-const char* safetensors_dtype_name(DType t);
-// The DType of a safetensors dtype name, or nullopt for one treemesh does not hold (U16,
-// U32, U64, the F8 types, ...). [O(1)]
-std::optional<DType> dtype_from_safetensors(const std::string& name);
 
 // True when the first bytes look like a safetensors file: a header length that is not
 // absurd, then '{'. `head` holds the first `n` (>= 9 to say yes) bytes. [O(1)]

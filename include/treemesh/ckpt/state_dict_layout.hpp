@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/model/model_config.hpp"
 
 namespace treemesh {

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "treemesh/ckpt/dtype.hpp"  // DType, dtype_size, dtype_name
+#include "treemesh/util/dtype.hpp"  // DType, dtype_size, dtype_name
 
 namespace treemesh {
 

@@ -24,7 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/util/file_io.hpp"
 
 namespace treemesh {

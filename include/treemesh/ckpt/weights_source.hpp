@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/ckpt/state_dict_layout.hpp"
 
 namespace treemesh {

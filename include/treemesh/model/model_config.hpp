@@ -41,6 +41,30 @@ struct ModelConfig {
   bool operator==(const ModelConfig&) const = default;
 };
 
+// The limits of one integer field of ModelConfig: what any state dict can hold (shape_min ..
+// shape_max) and what treemesh builds and runs (run_min .. run_max).
+struct ConfigFieldLimits {
+  int64_t shape_min, shape_max, run_min, run_max;
+};
+
+// The one list of ModelConfig's integer fields: f(json_name, field, limits) for each, in the
+// order of the JSON form (`up`, not an integer, is the JSON form's last field). Config is
+// ModelConfig or const ModelConfig. [O(fields)]
+template <class Config, class F>
+void for_each_size_field(Config& c, F&& f) {
+  constexpr int64_t kAny = INT64_MAX;
+  f("width", c.width, ConfigFieldLimits{1, kAny, 1, 16384});
+  f("depth", c.depth, ConfigFieldLimits{1, kAny, 1, 256});
+  f("heads", c.heads, ConfigFieldLimits{1, kAny, 1, 256});
+  f("head_dim", c.head_dim, ConfigFieldLimits{1, kAny, 1, 1024});
+  f("point_width", c.point_width, ConfigFieldLimits{1, kAny, 1, 8192});
+  f("latent_queries", c.latent_queries, ConfigFieldLimits{1, kAny, 1, 65536});
+  f("latent_dim", c.latent_dim, ConfigFieldLimits{1, kAny, 1, 4096});
+  f("input_points", c.input_points, ConfigFieldLimits{1, kAny, 1, int64_t{1} << 22});
+  f("quant_bits", c.quant_bits, ConfigFieldLimits{1, 16, 5, 10});
+  f("max_seq_len", c.max_seq_len, ConfigFieldLimits{4, kAny, 4, int64_t{1} << 22});
+}
+
 constexpr int64_t kPointEmbedFeatures = 48;  // sin + cos of 3 x 8 frequencies (fixed)
 inline constexpr const char* kPointEmbedBasisKey = "pc_encoder.point_embed.basis";
 

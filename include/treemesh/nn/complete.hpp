@@ -16,7 +16,7 @@
 #include "treemesh/mesh/mesh.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/mesh/up_axis.hpp"
-#include "treemesh/model/generate.hpp"
+#include "treemesh/nn/generate.hpp"
 #include "treemesh/token/completion.hpp"
 
 namespace treemesh {

@@ -12,7 +12,7 @@
 
 #include "treemesh/mesh/mesh.hpp"
 #include "treemesh/model/sampler.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 #include "treemesh/token/completion.hpp"
 
 namespace treemesh {

@@ -14,12 +14,12 @@
 #include "treemesh/mesh/orient.hpp"
 #include "treemesh/mesh/quantize.hpp"
 #include "treemesh/mesh/up_axis.hpp"
-#include "treemesh/model/generate.hpp"
-#include "treemesh/model/model_weights.hpp"
+#include "treemesh/nn/generate.hpp"
+#include "treemesh/nn/model_weights.hpp"
 
 namespace treemesh {
 
-// The weights `spec` (a file or random:PRESET[:SEED]; install_paths.hpp's resolve_model gives
+// The weights `spec` (a file or random:PRESET[:SEED]; ckpt/model_lookup.hpp's resolve_model gives
 // one) for inference: dtype "bf16", "fp32", or "int8" (bf16 weights with int8 decode weights,
 // one scale per row), on `device`. Throws Error. [O(file)]
 LoadedModel load_inference_model(const std::string& spec, const std::string& dtype,

@@ -12,9 +12,9 @@
 #include <nlohmann/json.hpp>
 #include <torch/types.h>
 
-#include "treemesh/ckpt/dtype.hpp"
+#include "treemesh/util/dtype.hpp"
 #include "treemesh/model/model_config.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 namespace treemesh {
 

@@ -7,7 +7,7 @@
 #include <torch/types.h>
 
 #include "treemesh/mesh/mesh.hpp"
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 #include "treemesh/token/target_kind.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 

@@ -12,8 +12,8 @@
 // own (the default argument); TreeMeshGPTImpl gives all of its modules one.
 #include <torch/torch.h>
 
-#include "treemesh/model/decode_state.hpp"
-#include "treemesh/model/kv_cache.hpp"
+#include "treemesh/nn/decode_state.hpp"
+#include "treemesh/nn/kv_cache.hpp"
 #include "treemesh/model/model_config.hpp"
 
 namespace treemesh {

@@ -3,7 +3,7 @@
 // generate --model` loads: the reference state-dict keys, fp32 or bf16.
 #include <string>
 
-#include "treemesh/model/treemeshgpt.hpp"
+#include "treemesh/nn/treemeshgpt.hpp"
 
 namespace treemesh {
 

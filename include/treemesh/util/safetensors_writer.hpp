@@ -8,22 +8,24 @@
 #include <string>
 #include <vector>
 
+#include "treemesh/util/dtype.hpp"
+
 namespace treemesh {
 
 struct SafetensorsEntry {
   std::string name;
-  std::string dtype;            // "F32", "I64", "I32", "BF16", "F16", "U8"
+  DType dtype;
   std::vector<int64_t> shape;
   std::string bytes;            // row-major, little-endian; size = product(shape) * dtype size
 };
 
 // The 8-byte length and the JSON header (padded with spaces to a multiple of 8 bytes, so
 // that the data starts 8-aligned) for tensors NAME/DTYPE/SHAPE stored back to back in this
-// order. Throws Error for an unknown dtype, a negative dimension or a repeated name.
+// order. Throws Error for a negative dimension or a repeated name.
 // [O(tensors)]
 struct SafetensorsHeaderEntry {
   std::string name;
-  std::string dtype;
+  DType dtype;
   std::vector<int64_t> shape;
 };
 std::string encode_safetensors_header(const std::vector<SafetensorsHeaderEntry>& entries,
@@ -31,7 +33,7 @@ std::string encode_safetensors_header(const std::vector<SafetensorsHeaderEntry>&
 
 // The file's bytes: entries in the given order, `metadata` as the header's "__metadata__"
 // (string to string). Throws Error for a byte count that does not match the shape and
-// dtype, an unknown dtype, or a repeated name. [O(total bytes)]
+// dtype, or a repeated name. [O(total bytes)]
 std::string encode_safetensors(const std::vector<SafetensorsEntry>& entries,
                                const std::map<std::string, std::string>& metadata = {});
 

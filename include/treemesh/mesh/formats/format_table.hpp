@@ -31,15 +31,6 @@ struct MeshFormat {
   bool (*is_point_cloud)(std::string_view bytes, const std::string& where);
 };
 
-// Turns a mesh whose up axis is `up` Z up (treemesh's frame: the renderer, the viewer, the
-// dataset): Y up is rotated (x, y, z) -> (x, -z, y), a rotation, so winding is kept. [O(V)]
-void turn_z_up(Mesh& m, UpAxis up);
-void turn_z_up(std::vector<Vec3>& points, UpAxis up);
-// Turns a mesh or points whose up axis is `from` to up axis `to` (Z to Y is the inverse
-// rotation (x, y, z) -> (x, z, -y)); no-op when they are equal. [O(V)]
-void turn_up(Mesh& m, UpAxis from, UpAxis to);
-void turn_up(std::vector<Vec3>& points, UpAxis from, UpAxis to);
-void turn_up(std::vector<Point3f>& points, UpAxis from, UpAxis to);
 
 // Every known format, one row each. [O(1)]
 std::span<const MeshFormat> mesh_formats();
