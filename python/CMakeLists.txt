@@ -59,6 +59,18 @@ if(TREEMESH_BUILD_TESTS AND TARGET GTest::gtest_main)
               "${TREEMESH_PYTHON}" -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(python.pytest PROPERTIES LABELS python)
+    # The interop tests (interop_tests/) against the real PyPI packages: run by the venv of
+    # scripts/install-python-interop.sh when it is there, else by TREEMESH_PYTHON, where the
+    # tests that need a missing package skip, naming it. Chosen when the test runs, so
+    # installing the venv later needs no reconfigure.
+    set(TREEMESH_INTEROP_VENV "/var/cache/treemesh/python-interop" CACHE PATH "the venv of scripts/install-python-interop.sh")
+    add_test(NAME python.interop
+      COMMAND sh -c "py=\"$1/bin/python\"; [ -x \"$py\" ] || py=\"$2\"; shift 2; exec \"$py\" \"$@\"" sh
+              ${TREEMESH_INTEROP_VENV} ${TREEMESH_PYTHON}
+              -m pytest -q -rs -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/interop_tests
+      WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(python.interop PROPERTIES LABELS python
+      ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1;TREEMESH_CLI=$<TARGET_FILE:treemesh>;TREEMESH_SOURCE_DIR=${PROJECT_SOURCE_DIR};TREEMESH_BUILD_DIR=${PROJECT_BINARY_DIR}")
   else()
     list(APPEND TREEMESH_LEFT_OUT "the Python tests (python3-pytest)")
     set(TREEMESH_LEFT_OUT "${TREEMESH_LEFT_OUT}" PARENT_SCOPE)

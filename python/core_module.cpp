@@ -264,6 +264,9 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = kVersion;
   m.attr("STOP") = kStop;
   m.attr("EOS") = kEos;
+  // pybind11 before 2.12 reads numpy 2's dtype descriptors at the old offsets: arrays come out
+  // wrong, silently. __init__.py refuses that pairing with this.
+  m.attr("_pybind11_version") = py::make_tuple(PYBIND11_VERSION_MAJOR, PYBIND11_VERSION_MINOR);
 
   m.def(
       "read_mesh",

@@ -6,6 +6,16 @@ See docs/python.md.
 """
 import os as _os
 
+import numpy as _numpy
+
+from . import _core
+
+if int(_numpy.__version__.split(".")[0]) >= 2 and _core._pybind11_version < (2, 12):
+    # measured: tokenize's targets came back as zeros under numpy 2.4.6 with pybind11 2.10.3
+    raise ImportError(f"treemesh was built with pybind11 {'.'.join(map(str, _core._pybind11_version))}, which "
+                      f"returns wrong arrays under numpy {_numpy.__version__}: use numpy < 2 (Debian 12's 1.24) or "
+                      "rebuild treemesh with pybind11 >= 2.12")
+
 from ._core import (  # noqa: F401  (the public API)
     EOS,
     STOP,
