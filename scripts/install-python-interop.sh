@@ -69,6 +69,6 @@ if [ ! -x "$venv/bin/python" ] || [ "$(cat "$venv/.stamp" 2>/dev/null)" != "$sta
   mv "$venv.partial" "$venv"  # a venv's scripts name their own path: fix them up after the move
   sed -i "s|$venv.partial|$venv|g" "$venv"/bin/* "$venv"/pyvenv.cfg 2>/dev/null || true
   echo "install-python-interop: $(cd "$venv" && bin/python -m pip list --disable-pip-version-check 2>/dev/null |
-    grep -iE '^(safetensors|trimesh|rtree|huggingface.hub|numpy) ' | tr -s ' ' | tr '\n' ' ')in $venv" >&2
+    grep -iE '^(safetensors|trimesh|rtree|scipy|huggingface.hub|numpy) ' | tr -s ' ' | tr '\n' ' ')in $venv" >&2
 fi
 echo "$venv/bin/python"

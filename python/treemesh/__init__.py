@@ -30,10 +30,12 @@ from ._core import (  # noqa: F401  (the public API)
     tokenize,
     write_mesh,
 )
+from .interop import from_trimesh, to_trimesh  # noqa: F401  (trimesh imported when called)
 
 __all__ = [
     "read_mesh", "write_mesh", "prepare", "tokenize", "detokenize", "sample_points",
     "chamfer", "normal_consistency", "evaluate", "generate", "complete", "remesh", "default_model", "STOP", "EOS",
+    "to_trimesh", "from_trimesh",
 ]
 
 
