@@ -71,6 +71,13 @@ if(TREEMESH_BUILD_TESTS AND TARGET GTest::gtest_main)
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(python.interop PROPERTIES LABELS python
       ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1;TREEMESH_CLI=$<TARGET_FILE:treemesh>;TREEMESH_SOURCE_DIR=${PROJECT_SOURCE_DIR};TREEMESH_BUILD_DIR=${PROJECT_BINARY_DIR}")
+    # The ComfyUI nodes (integrations/comfyui/), called directly with the bundled model.
+    add_test(NAME integrations.comfyui
+      COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR} PYTHONDONTWRITEBYTECODE=1
+              TREEMESH_CLI=$<TARGET_FILE:treemesh> TREEMESH_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+              "${TREEMESH_PYTHON}" -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/integrations/comfyui/tests
+      WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(integrations.comfyui PROPERTIES LABELS python)
   else()
     list(APPEND TREEMESH_LEFT_OUT "the Python tests (python3-pytest)")
     set(TREEMESH_LEFT_OUT "${TREEMESH_LEFT_OUT}" PARENT_SCOPE)
