@@ -65,7 +65,7 @@ if(TREEMESH_BUILD_TESTS AND TARGET GTest::gtest_main)
     # installing the venv later needs no reconfigure.
     set(TREEMESH_INTEROP_VENV "/var/cache/treemesh/python-interop" CACHE PATH "the venv of scripts/install-python-interop.sh")
     add_test(NAME python.interop
-      COMMAND sh -c "py=\"$1/bin/python\"; [ -x \"$py\" ] || py=\"$2\"; shift 2; exec \"$py\" \"$@\"" sh
+      COMMAND /bin/sh -c "py=\"$1/bin/python\"; [ -x \"$py\" ] || py=\"$2\"; shift 2; exec \"$py\" \"$@\"" sh
               ${TREEMESH_INTEROP_VENV} ${TREEMESH_PYTHON}
               -m pytest -q -rs -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/interop_tests
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
@@ -78,6 +78,13 @@ if(TREEMESH_BUILD_TESTS AND TARGET GTest::gtest_main)
               "${TREEMESH_PYTHON}" -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/integrations/comfyui/tests
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(integrations.comfyui PROPERTIES LABELS python)
+    # The Blender add-on (integrations/blender/) in Debian's Blender, headless; skipped, saying
+    # so, where there is no `blender` (scripts/install-deps.sh installs it).
+    add_test(NAME integrations.blender
+      COMMAND /bin/sh -c "command -v blender > /dev/null || { echo 'skipped: no blender on PATH (apt-get install blender)'; exit 77; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\""
+              ${PROJECT_SOURCE_DIR}/integrations/blender/tests/test_addon.py)
+    set_tests_properties(integrations.blender PROPERTIES LABELS "python;blender" SKIP_RETURN_CODE 77
+      ENVIRONMENT "TREEMESH_CLI=$<TARGET_FILE:treemesh>;PYTHONDONTWRITEBYTECODE=1")
   else()
     list(APPEND TREEMESH_LEFT_OUT "the Python tests (python3-pytest)")
     set(TREEMESH_LEFT_OUT "${TREEMESH_LEFT_OUT}" PARENT_SCOPE)
