@@ -16,6 +16,8 @@ PKGS=(
   libjs-three esbuild
   # the Python module (python/, docs/python.md) and its tests (python3-yaml: the model-card check)
   pybind11-dev python3-pybind11 python3-pytest python3-numpy python3-dev python3-yaml
+  # treemesh.to_open3d / from_open3d's test (python/interop_tests/test_open3d.py): 23 MB
+  python3-open3d
   # the Blender add-on's headless test (integrations/blender/): Blender 3.4, 94 MB to download
   blender
   # clang and its runtime (libFuzzer, sanitizers) build the fuzz programs: scripts/fuzz.sh

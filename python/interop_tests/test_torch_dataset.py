@@ -105,11 +105,11 @@ def test_three_training_steps_of_a_tiny_model():
     assert after < before - 0.3, (before, after)  # measured: 6.29 before, 4.60 after
 
 
-def test_import_treemesh_loads_neither_torch_nor_trimesh():
+def test_import_treemesh_loads_none_of_the_optional_packages():
     need("torch")
     need("trimesh")
     import subprocess
     import sys
-    code = "import sys, treemesh; print(sorted(m for m in ('torch', 'trimesh', 'safetensors') if m in sys.modules))"
+    code = "import sys, treemesh; print(sorted(m for m in ('torch', 'trimesh', 'open3d', 'safetensors') if m in sys.modules))"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout

@@ -31,12 +31,12 @@ from ._core import (  # noqa: F401  (the public API)
     write_mesh,
 )
 from .dataset import Dataset, pad_collate  # noqa: F401  (pure Python; torch only when asked for)
-from .interop import from_trimesh, to_trimesh  # noqa: F401  (trimesh imported when called)
+from .interop import from_open3d, from_trimesh, to_open3d, to_trimesh  # noqa: F401  (imported when called)
 
 __all__ = [
     "read_mesh", "write_mesh", "prepare", "tokenize", "detokenize", "sample_points",
     "chamfer", "normal_consistency", "evaluate", "generate", "complete", "remesh", "default_model", "STOP", "EOS",
-    "Dataset", "pad_collate", "to_trimesh", "from_trimesh",
+    "Dataset", "pad_collate", "to_trimesh", "from_trimesh", "to_open3d", "from_open3d",
 ]
 
 

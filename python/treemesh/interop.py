@@ -1,6 +1,6 @@
-"""Conversions between treemesh's (V, F) arrays and trimesh's Trimesh.
+"""Conversions between treemesh's (V, F) arrays and trimesh's Trimesh or Open3D's TriangleMesh.
 
-trimesh is optional: it is imported when a conversion is called, not by `import treemesh`.
+Both are optional: each is imported when a conversion is called, not by `import treemesh`.
 """
 import numpy as np
 
@@ -13,10 +13,8 @@ def _trimesh():
     return trimesh
 
 
-def to_trimesh(V, F):
-    """A trimesh.Trimesh of the mesh V (#V by 3), F (#F by 3 corner indices), exactly as given:
-    process=False, so trimesh neither merges vertices nor drops faces and the rows of V and F
-    stay the rows of mesh.vertices and mesh.faces."""
+def _checked(V, F):
+    """V as float64 #V by 3 and F as #F by 3 indices into it; ValueError naming the argument."""
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F)
     if V.ndim != 2 or V.shape[1] != 3:
@@ -25,6 +23,14 @@ def to_trimesh(V, F):
         raise ValueError(f"F: expected #F by 3 integer corner indices, got shape {F.shape} of {F.dtype}")
     if F.size and (F.min() < 0 or F.max() >= len(V)):
         raise ValueError(f"F: corner index {int(F.min()) if F.min() < 0 else int(F.max())} is outside 0..{len(V) - 1}")
+    return V, F
+
+
+def to_trimesh(V, F):
+    """A trimesh.Trimesh of the mesh V (#V by 3), F (#F by 3 corner indices), exactly as given:
+    process=False, so trimesh neither merges vertices nor drops faces and the rows of V and F
+    stay the rows of mesh.vertices and mesh.faces."""
+    V, F = _checked(V, F)
     return _trimesh().Trimesh(vertices=V, faces=F, process=False)
 
 
@@ -39,3 +45,27 @@ def from_trimesh(mesh):
     V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
     F = np.ascontiguousarray(mesh.faces, dtype=np.int32)
     return V, F
+
+
+def _open3d():
+    try:
+        import open3d
+    except ImportError as e:
+        raise ImportError(f"treemesh.to_open3d / from_open3d need Open3D (pip install open3d, or Debian's python3-open3d): {e}") from e
+    return open3d
+
+
+def to_open3d(V, F):
+    """An open3d.geometry.TriangleMesh of V, F (copied into Open3D's own vectors, rows kept)."""
+    V, F = _checked(V, F)
+    o3d = _open3d()
+    return o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(F.astype(np.int32)))
+
+
+def from_open3d(mesh):
+    """(V float64 #V by 3, F int32 #F by 3) of an open3d.geometry.TriangleMesh."""
+    o3d = _open3d()
+    if not isinstance(mesh, o3d.geometry.TriangleMesh):
+        raise TypeError(f"mesh: expected an open3d.geometry.TriangleMesh, got {type(mesh).__name__}")
+    return (np.ascontiguousarray(np.asarray(mesh.vertices), dtype=np.float64),
+            np.ascontiguousarray(np.asarray(mesh.triangles), dtype=np.int32))
