@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what the interop tests (python/interop_tests/, ctest python.interop) run against:
 # the PyPI packages pinned in scripts/python-interop-requirements.txt (safetensors, trimesh,
-# rtree, huggingface_hub; 65 MB installed) in a venv made from Debian's /usr/bin/python3 with
+# rtree, scipy, huggingface_hub; 62 MB of wheels, about 230 MB installed) in a venv made from Debian's /usr/bin/python3 with
 # --system-site-packages, so it keeps the pytest and PyYAML the module is tested with, and
 # numpy at Debian's version (1.24.2: the module, built with Debian's pybind11 2.10, is wrong
 # under numpy 2). torch is the pinned PyTorch 2.x of scripts/install-libtorch2.sh (the venv the
