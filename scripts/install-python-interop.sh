@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs what the interop tests (python/interop_tests/, ctest python.interop) run against:
 # the PyPI packages pinned in scripts/python-interop-requirements.txt (safetensors, trimesh,
-# rtree, scipy, huggingface_hub; 62 MB of wheels, about 230 MB installed) in a venv made from Debian's /usr/bin/python3 with
-# --system-site-packages, so it keeps the pytest and PyYAML the module is tested with, and
+# rtree, scipy, huggingface_hub; 62 MB of wheels, about 230 MB installed) in a venv made
+# from Debian's /usr/bin/python3 with --system-site-packages, so it keeps the pytest,
+# PyYAML and python3-open3d the module is tested with, and
 # numpy at Debian's version (1.24.2: the module, built with Debian's pybind11 2.10, is wrong
 # under numpy 2). torch is the pinned PyTorch 2.x of scripts/install-libtorch2.sh (the venv the
 # second LibTorch build uses; CI installs it anyway), reached through a .pth file rather than
