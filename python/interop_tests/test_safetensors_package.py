@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import treemesh
-from conftest import CLI, MODEL, NUT, cli, need  # noqa: F401
+from conftest import MODEL, NUT, cli, need
 
 BUNDLED = os.path.join(MODEL, "model.safetensors")
 BASIS = "pc_encoder.point_embed.basis"
