@@ -9,6 +9,8 @@
 #include "treemesh/data/dataset.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/util/file_io.hpp"
+#include "treemesh/util/staging_folder.hpp"
 
 namespace {
 
@@ -33,49 +35,34 @@ int run_export(const ExportArgs& a) {
   auto d = treemesh::Dataset::open(a.dir);
   auto items = d.split(a.split);
   if (items.empty()) treemesh::fail("{}: split '{}' has no samples", a.dir, a.split);
-  // Written into OUT.partial beside OUT and renamed at the end: a full disk or a kill leaves
-  // no half-filled OUT (an existing OUT is replaced only once the new one is complete).
+  // Written into OUT.partial beside OUT and renamed at the end (StagingFolder): a full disk
+  // or a kill leaves no half-filled OUT (an existing OUT is replaced only once the new one is
+  // complete).
   namespace fs = std::filesystem;
-  const fs::path out = fs::path(a.out).lexically_normal();
+  const treemesh::StagingFolder st = treemesh::staging_folder_for(a.out);
   std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "SAMPLES.tsv", ec))
+  if (fs::exists(st.out, ec) && !fs::is_empty(st.out, ec) && !fs::exists(st.out / "SAMPLES.tsv", ec))
     treemesh::fail("{}: exists and is not an earlier export (no SAMPLES.tsv): choose another folder", a.out);
-  fs::path partial = out;
-  partial += ".partial";
-  // a folder of that name that an export did not make (no marker) is the user's: kept
-  const fs::path marker = partial / ".treemesh-staging";
-  if (fs::exists(partial, ec) && !fs::exists(marker, ec))
-    treemesh::fail("{}: exists and was not made by dataset export: move it away or choose another output",
-                   partial.string());
-  fs::remove_all(partial);
-  fs::create_directories(partial);
-  treemesh::write_file_atomic(marker.string(), "an export being written; renamed over the output when done\n");
+  treemesh::begin_staging_folder(st, "dataset export", false);
   std::string listing = "file\tsource\tpackage\tlicense\tfaces\toriginal\n";
   int64_t written = 0;
-  for (int64_t i : items) {
-    const auto& s = d.sample(i);
-    if (a.max_faces > 0 && s.faces > a.max_faces) continue;
-    if (a.limit > 0 && written >= a.limit) break;
-    const std::string name = sample_file_name(s, a.format);
-    try {
-      treemesh::write_mesh(d.load_float(i), (partial / name).string());
-    } catch (...) {
-      fs::remove_all(partial, ec);
-      throw;
-    }
-    listing += name + "\t" + s.source + "\t" + s.package + "\t" + s.license + "\t" + std::to_string(s.faces) + "\t" +
-               s.path + "\n";
-    ++written;
-  }
   try {
-    treemesh::write_file_atomic((partial / "SAMPLES.tsv").string(), listing);
+    for (int64_t i : items) {
+      const auto& s = d.sample(i);
+      if (a.max_faces > 0 && s.faces > a.max_faces) continue;
+      if (a.limit > 0 && written >= a.limit) break;
+      const std::string name = sample_file_name(s, a.format);
+      treemesh::write_mesh(d.load_float(i), (st.partial / name).string());
+      listing += name + "\t" + s.source + "\t" + s.package + "\t" + s.license + "\t" + std::to_string(s.faces) +
+                 "\t" + s.path + "\n";
+      ++written;
+    }
+    treemesh::write_file_atomic((st.partial / "SAMPLES.tsv").string(), listing);
   } catch (...) {
-    fs::remove_all(partial, ec);
+    treemesh::drop_staging_folder(st);
     throw;
   }
-  fs::remove(marker, ec);
-  fs::remove_all(out);  // empty, or an earlier export
-  fs::rename(partial, out);
+  treemesh::finish_staging_folder(st);
   std::printf("wrote %lld %s meshes of split '%s' to %s (list and licences: SAMPLES.tsv)\n", (long long)written,
               a.format.c_str(), a.split.c_str(), a.out.c_str());
   return 0;

@@ -21,6 +21,8 @@
 #include "treemesh/data/progress.hpp"
 #include "treemesh/error.hpp"
 #include "treemesh/mesh/io.hpp"
+#include "treemesh/util/file_io.hpp"
+#include "treemesh/util/staging_folder.hpp"
 #include "treemesh/version.hpp"
 
 namespace fs = std::filesystem;
@@ -146,95 +148,55 @@ void check_options(const BuildOptions& o) {
   if (o.samples_per_shard < 1) fail("--samples-per-shard must be >= 1");
 }
 
-// A build writes into OUT.partial beside OUT and renames it over OUT at the end, so a full
-// disk or a kill never leaves a half-written OUT (an existing dataset stays readable until
-// the new one is complete). The journal travels in OUT.partial/.work while building and
-// stays in OUT/.work afterwards, so both an interrupted build and a rebuild resume.
-// OUT without a trailing separator, so that OUT.partial and OUT.old sit beside it. [O(1)]
-fs::path folder_path(const std::string& out) {
-  fs::path p = fs::path(out).lexically_normal();
-  if (!p.has_filename()) p = p.parent_path();
-  return p;
-}
-
-fs::path sibling(const fs::path& out, const char* suffix) {
-  fs::path p = out;
-  p += suffix;
-  return p;
-}
-
-// The file that marks a staging folder as made by a build: a folder named OUT.partial
-// without it is the user's, and is neither deleted nor adopted.
-constexpr const char* kStagingMarker = ".treemesh-staging";
+// A build writes into OUT.partial beside OUT and renames it over OUT at the end
+// (StagingFolder, util/staging_folder.hpp), so a full disk or a kill never leaves a half-written OUT
+// (an existing dataset stays readable until the new one is complete). The journal travels in
+// OUT.partial/.work while building and stays in OUT/.work afterwards, so both an interrupted
+// build and a rebuild resume.
 
 // Refuses an OUT that holds something other than a dataset; returns OUT.partial, created.
 // With `resume` an existing OUT.partial is kept and, when there is none, the journal of an
 // earlier build in OUT is copied into it (through a temporary name: a kill leaves no torn
 // copy). [O(journal size)]
-fs::path begin_staging(const fs::path& out, bool resume) {
+StagingFolder begin_staging(const std::string& output, bool resume) {
+  const StagingFolder st = staging_folder_for(output);
+  const fs::path& out = st.out;
   std::error_code ec;
   if (fs::exists(out, ec) && !fs::is_directory(out, ec)) fail("{}: exists and is not a folder", out.string());
   if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "manifest.json", ec) &&
       !fs::exists(out / ".work", ec))
     fail("{}: exists and is not a dataset (no manifest.json): choose another folder", out.string());
-  const fs::path partial = sibling(out, ".partial");
-  if (fs::exists(partial, ec) && !fs::exists(partial / kStagingMarker, ec))
-    fail("{}: exists and was not made by dataset build: move it away or choose another output", partial.string());
-  if (!resume) fs::remove_all(partial);
-  const fs::path journal = partial / ".work" / "journal.bin";
+  begin_staging_folder(st, "dataset build", resume);
+  const fs::path journal = st.partial / ".work" / "journal.bin";
   const fs::path earlier = out / ".work" / "journal.bin";
-  fs::create_directories(partial / ".work");
-  write_file_atomic((partial / kStagingMarker).string(), "a dataset being built; renamed over the dataset when done\n");
+  fs::create_directories(st.partial / ".work");
   if (resume && !fs::exists(journal, ec) && fs::exists(earlier, ec)) {
-    const fs::path tmp = sibling(journal, ".copy");
+    fs::path tmp = journal;
+    tmp += ".copy";
     fs::copy_file(earlier, tmp, fs::copy_options::overwrite_existing);
     fs::rename(tmp, journal);
   }
-  return partial;
-}
-
-// Puts the finished OUT.partial in place of OUT: OUT goes to a name of this process's own
-// (OUT.old-PID), the new folder takes its name, the old one is removed; if the second
-// rename fails, OUT is put back. [O(1) renames, O(old OUT) removal]
-void finish_staging(const fs::path& out, const fs::path& partial) {
-  std::error_code ec;
-  fs::remove(partial / kStagingMarker, ec);
-  const fs::path old = sibling(out, fmt::format(".old-{}", ::getpid()).c_str());
-  const bool had = fs::exists(out, ec);
-  if (had) {
-    fs::rename(out, old, ec);
-    if (ec)
-      fail("{}: cannot be replaced ({}; a mount point or a link?): the new dataset is complete in {}", out.string(),
-           ec.message(), partial.string());
-  }
-  fs::rename(partial, out, ec);
-  if (ec) {
-    std::error_code back;
-    if (had) fs::rename(old, out, back);
-    fail("{}: cannot rename {} to it ({}): the new dataset is complete there", out.string(), partial.string(),
-         ec.message());
-  }
-  if (had) fs::remove_all(old, ec);
+  return st;
 }
 
 // The one-line error of a build that stopped with its journal kept in OUT.partial.
-[[noreturn]] void fail_kept(const std::exception& e, const fs::path& out, const fs::path& partial) {
-  fail("{} ({} kept: the same command resumes from it; {} is unchanged)", e.what(), partial.string(), out.string());
+[[noreturn]] void fail_kept(const std::exception& e, const StagingFolder& st) {
+  fail("{} ({} kept: the same command resumes from it; {} is unchanged)", e.what(), st.partial.string(),
+       st.out.string());
 }
 
 // Runs `write` into the staging folder; on failure says where the partial build was kept.
 template <class F>
-BuildSummary write_staged(const fs::path& out, const fs::path& partial, bool keeps_journal, F&& write) {
+BuildSummary write_staged(const StagingFolder& st, bool keeps_journal, F&& write) {
   BuildSummary s;
   try {
     s = write();
   } catch (const std::exception& e) {
-    if (keeps_journal) fail_kept(e, out, partial);
-    std::error_code ec;
-    fs::remove_all(partial, ec);
+    if (keeps_journal) fail_kept(e, st);
+    drop_staging_folder(st);
     throw;
   }
-  finish_staging(out, partial);
+  finish_staging_folder(st);
   return s;
 }
 
@@ -252,9 +214,8 @@ BuildSummary build_dataset(const BuildOptions& opt) {
                  files.size(), opt.shard_index, opt.shard_count);
 
   nlohmann::json options = options_json(opt);
-  const fs::path out = folder_path(opt.output);
-  const fs::path partial = begin_staging(out, true);
-  Journal journal(partial / ".work" / "journal.bin",
+  const StagingFolder st = begin_staging(opt.output, true);
+  Journal journal(st.partial / ".work" / "journal.bin",
                   {{"treemesh_journal", 1}, {"treemesh", kVersion}, {"pipeline", kPipelineRevision}, {"options", options}});
   auto journal_key = [](const detail::InputFile& f) {
     return fmt::format("{}|{}|{}", f.key, f.size, f.mtime);
@@ -302,7 +263,7 @@ BuildSummary build_dataset(const BuildOptions& opt) {
     try {
       std::rethrow_exception(error);
     } catch (const std::exception& e) {
-      fail_kept(e, out, partial);
+      fail_kept(e, st);
     }
   }
 
@@ -319,8 +280,8 @@ BuildSummary build_dataset(const BuildOptions& opt) {
     }
   }
   BuildOptions staged = opt;
-  staged.output = partial.string();
-  BuildSummary s = write_staged(out, partial, true, [&] {
+  staged.output = st.partial.string();
+  BuildSummary s = write_staged(st, true, [&] {
     return detail::reduce_and_write(std::move(candidates), std::move(rejected), options, staged,
                                     int64_t(files.size()), opt.shard_count > 1);
   });
@@ -354,10 +315,9 @@ BuildSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
       candidates.push_back(std::move(m));
     }
   }
-  const fs::path out = folder_path(output);
-  const fs::path partial = begin_staging(out, false);
+  const StagingFolder st = begin_staging(output, false);
   BuildOptions opt;
-  opt.output = partial.string();
+  opt.output = st.partial.string();
   opt.bits = options.at("bits");
   opt.near_duplicate_iou = options.at("near_duplicate_iou");
   opt.dedup = options.at("dedup");
@@ -365,7 +325,7 @@ BuildSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
   opt.view_resolution = options.at("view_resolution");
   opt.samples_per_shard = options.at("samples_per_shard");
   opt.progress = progress;
-  BuildSummary s = write_staged(out, partial, false, [&] {
+  BuildSummary s = write_staged(st, false, [&] {
     return detail::reduce_and_write(std::move(candidates), std::move(rejected), options, opt, files, false);
   });
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -275,6 +275,33 @@ TEST_F(DatasetBuild, ExportIsAllOrNothing) {
   fs::remove_all(other);
 }
 
+// The staging folder of "OUT/" lies beside OUT, not in it. Before, `export -o OUT/` wrote
+// OUT/.partial, removed OUT (and the partial with it: an earlier export was lost) and ended
+// in "filesystem error: cannot rename". A stale OUT.partial of a killed export (marked, with
+// a file of its own) is started over, not merged into the new export.
+TEST_F(DatasetBuild, ExportToOutWithATrailingSlashAndOverAStalePartial) {
+  const std::string cli = treemesh::test::cli();
+  const fs::path out = temp_dir("export_slash");
+  const std::string cmd = cli + " dataset export " + dir_->string() + " --split train -o ";
+  ASSERT_EQ(std::system((cmd + out.string() + " > /dev/null 2>&1").c_str()), 0);
+  const std::string listing = slurp(out / "SAMPLES.tsv");
+  const std::string log = out.string() + ".log";
+  EXPECT_EQ(std::system((cmd + out.string() + "/ > " + log + " 2>&1").c_str()), 0) << slurp(log);
+  EXPECT_EQ(slurp(out / "SAMPLES.tsv"), listing);
+  EXPECT_FALSE(fs::exists(out / ".partial"));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  // a killed export's folder: marked as treemesh's, holding a file no export of this split writes
+  const fs::path partial = out.string() + ".partial";
+  fs::create_directories(partial);
+  std::ofstream(partial / ".treemesh-staging") << "an export being written\n";
+  std::ofstream(partial / "stale.obj") << "v 0 0 0\n";
+  ASSERT_EQ(std::system((cmd + out.string() + " > " + log + " 2>&1").c_str()), 0) << slurp(log);
+  EXPECT_FALSE(fs::exists(out / "stale.obj"));
+  EXPECT_FALSE(fs::exists(partial));
+  EXPECT_EQ(slurp(out / "SAMPLES.tsv"), listing);
+  for (const fs::path& p : {out, partial, fs::path(log)}) fs::remove_all(p);
+}
+
 // build on a full disk (a file-size limit, SIGXFSZ ignored) fails with one line and leaves
 // no OUT, only OUT.partial with its journal; the same command then resumes and gives the
 // one-shot build; a failing rebuild leaves the existing OUT as it was; a folder that is
