@@ -25,37 +25,16 @@
 #include "treemesh/mesh/sampling.hpp"
 #include "treemesh/token/tree_sequence.hpp"
 #include "treemesh/version.hpp"
+#include "array_args.hpp"
 
 namespace py = pybind11;
 using namespace treemesh;
 
 namespace {
 
-// A C++ vector of fixed-size rows handed to numpy without a copy: the vector moves into a
-// heap object that a capsule deletes when the array dies. Shape (rows, K). [O(1)]
-template <typename T, size_t K>
-py::array_t<T> rows_to_numpy(std::vector<std::array<T, K>>&& v) {
-  static_assert(sizeof(std::array<T, K>) == K * sizeof(T), "rows must be packed");
-  auto* owned = new std::vector<std::array<T, K>>(std::move(v));
-  py::capsule free_it(owned, [](void* p) { delete static_cast<std::vector<std::array<T, K>>*>(p); });
-  const T* data = owned->empty() ? nullptr : owned->front().data();
-  if (!data) return py::array_t<T>(std::vector<py::ssize_t>{0, py::ssize_t(K)});
-  return py::array_t<T>({py::ssize_t(owned->size()), py::ssize_t(K)}, data, free_it);
-}
-// The same for a vector of scalars: shape (n,). [O(1)]
-template <typename T>
-py::array_t<T> to_numpy(std::vector<T>&& v) {
-  auto* owned = new std::vector<T>(std::move(v));
-  py::capsule free_it(owned, [](void* p) { delete static_cast<std::vector<T>*>(p); });
-  if (owned->empty()) return py::array_t<T>(std::vector<py::ssize_t>{0});
-  return py::array_t<T>({py::ssize_t(owned->size())}, owned->data(), free_it);
-}
-
-// Raises the Python exception `type` with treemesh's message (the GIL must be held). [O(1)]
-[[noreturn]] void raise(PyObject* type, const std::string& message) {
-  PyErr_SetString(type, message.c_str());
-  throw py::error_already_set();
-}
+using python::raise;
+using python::rows_to_numpy;
+using python::to_numpy;
 
 // Runs f without the GIL; a treemesh::Error becomes `type` (ValueError / OSError) once the
 // GIL is held again. f must not touch Python objects. [O(f)]
@@ -73,73 +52,9 @@ auto without_gil(PyObject* type, F&& f) -> decltype(f()) {
   raise(type, message);
 }
 
-// A float array of shape (n, 3) as rows (numpy converts other float/int dtypes once).
-// `what` names the argument in errors. [O(n)]
-std::vector<Vec3> vec3_rows(const py::handle& obj, const char* what) {
-  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
-  if (!a) raise(PyExc_ValueError, std::string(what) + ": not convertible to a float64 array");
-  if (a.ndim() != 2 || a.shape(1) != 3)
-    raise(PyExc_ValueError, std::string(what) + " must be #" + what + " by 3, got an array of " +
-                                std::to_string(a.ndim()) + " dimensions" +
-                                (a.ndim() >= 1 ? " and shape[0] " + std::to_string(a.shape(0)) : std::string()) +
-                                (a.ndim() >= 2 ? ", shape[1] " + std::to_string(a.shape(1)) : std::string()));
-  std::vector<Vec3> out(size_t(a.shape(0)));
-  if (!out.empty()) std::memcpy(out.data(), a.data(), out.size() * sizeof(Vec3));
-  return out;
-}
-
-// An integer array of shape (m, K) as int32 rows; every value must fit int32 (a wider
-// value would wrap into a valid-looking index). [O(m)]
-template <size_t K>
-std::vector<std::array<int32_t, K>> int_rows(const py::handle& obj, const char* what) {
-  py::array raw = py::array::ensure(obj);
-  if (!raw) raise(PyExc_ValueError, std::string(what) + ": not an array");
-  const char kind = raw.dtype().kind();
-  if (kind != 'i' && kind != 'u' && !(raw.size() == 0))
-    raise(PyExc_ValueError, std::string(what) + " must hold integers, got dtype " + std::string(py::str(raw.dtype())));
-  auto a = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(raw);
-  if (!a || a.ndim() != 2 || a.shape(1) != py::ssize_t(K))
-    raise(PyExc_ValueError, std::string(what) + " must be #" + what + " by " + std::to_string(K) + ", got " +
-                                std::to_string(raw.ndim()) + " dimensions");
-  std::vector<std::array<int32_t, K>> out(size_t(a.shape(0)));
-  const int64_t* p = a.data();
-  for (size_t i = 0; i < out.size(); ++i)
-    for (size_t k = 0; k < K; ++k) {
-      const int64_t v = p[i * K + k];
-      if (v < INT32_MIN || v > INT32_MAX)
-        raise(PyExc_ValueError, std::string(what) + "[" + std::to_string(i) + ", " + std::to_string(k) + "] = " +
-                                    std::to_string(v) + " does not fit int32");
-      out[i][k] = int32_t(v);
-    }
-  return out;
-}
-
-// A one-dimensional integer array as int32, each value range-checked. [O(n)]
-std::vector<int32_t> int_vector(const py::handle& obj, const char* what) {
-  py::array raw = py::array::ensure(obj);
-  if (!raw) raise(PyExc_ValueError, std::string(what) + ": not an array");
-  const char kind = raw.dtype().kind();
-  if (kind != 'i' && kind != 'u' && raw.size() != 0)
-    raise(PyExc_ValueError, std::string(what) + " must hold integers, got dtype " + std::string(py::str(raw.dtype())));
-  auto a = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(raw);
-  if (!a || a.ndim() != 1) raise(PyExc_ValueError, std::string(what) + " must be one-dimensional");
-  std::vector<int32_t> out(size_t(a.shape(0)));
-  for (size_t i = 0; i < out.size(); ++i) {
-    const int64_t v = a.data()[i];
-    if (v < INT32_MIN || v > INT32_MAX)
-      raise(PyExc_ValueError, std::string(what) + "[" + std::to_string(i) + "] = " + std::to_string(v) + " does not fit int32");
-    out[i] = int32_t(v);
-  }
-  return out;
-}
-
-// V (#V by 3 floats) and F (#F by 3 integers) as a Mesh; not yet validated. [O(V + F)]
-Mesh mesh_of(const py::handle& V, const py::handle& F) {
-  Mesh m;
-  m.V = vec3_rows(V, "V");
-  m.F = int_rows<3>(F, "F");
-  return m;
-}
+// V (#V by 3 floats) and F (#F by 3 integers) as a Mesh: finite, every corner a row of V.
+// [O(V + F)]
+Mesh mesh_of(const py::handle& V, const py::handle& F) { return python::checked_mesh(V, F, "V", "F"); }
 
 // True when V holds integers: a mesh already on the quantization grid. [O(1)]
 bool is_integer_array(const py::handle& V) {
@@ -207,8 +122,9 @@ Prepared prepare_from_python(const py::handle& V, const py::handle& F, int bits,
   Mesh m;
   std::vector<IVec3> grid;
   if (on_grid) {
-    grid = int_rows<3>(V, "V");
-    m.F = int_rows<3>(F, "F");
+    grid = python::int_rows<3>(V, "V");
+    m.F = python::int_rows<3>(F, "F");
+    python::check_corners(m.F, grid.size(), "F", "V");
   } else {
     m = mesh_of(V, F);
   }
@@ -350,22 +266,29 @@ PYBIND11_MODULE(_core, m) {
       "detokenize",
       [](const py::handle& targets, int64_t num_vertices, const py::object& inputs, const py::object& vertices, int bits,
          bool strict) {
-        std::vector<int32_t> t = int_vector(targets, "targets");
+        std::vector<int32_t> t = python::int_vector(targets, "targets");
         std::vector<EdgeIn> in;
         const bool with_inputs = !inputs.is_none();
         if (with_inputs) {
-          in = int_rows<2>(inputs, "inputs");
+          in = python::int_rows<2>(inputs, "inputs");
           if (in.size() != t.size())
             raise(PyExc_ValueError, "inputs has " + std::to_string(in.size()) + " rows, targets " + std::to_string(t.size()));
         }
         std::vector<IVec3> grid;
         if (!vertices.is_none()) {
-          grid = int_rows<3>(vertices, "vertices");
+          grid = python::int_rows<3>(vertices, "vertices");
           if (num_vertices < 0) num_vertices = int64_t(grid.size());
           if (num_vertices != int64_t(grid.size()))
             raise(PyExc_ValueError, "num_vertices is " + std::to_string(num_vertices) + " but vertices has " +
                                         std::to_string(grid.size()) + " rows");
           if (bits < 5 || bits > 10) raise(PyExc_ValueError, "bits = " + std::to_string(bits) + " is outside 5..10");
+          const int32_t top = (1 << bits) - 1;
+          for (size_t i = 0; i < grid.size(); ++i)
+            for (size_t k = 0; k < 3; ++k)
+              if (grid[i][k] < 0 || grid[i][k] > top)
+                raise(PyExc_ValueError, "vertices[" + std::to_string(i) + ", " + std::to_string(k) + "] = " +
+                                            std::to_string(grid[i][k]) + " is outside the grid 0.." + std::to_string(top) +
+                                            " of " + std::to_string(bits) + " bits");
         }
         if (num_vertices < 0 || num_vertices > INT32_MAX)
           raise(PyExc_ValueError, "num_vertices must be given (0..2^31-1) or come from vertices");
@@ -396,7 +319,8 @@ PYBIND11_MODULE(_core, m) {
       "sample_points",
       [](const py::handle& V, const py::handle& F, int64_t n, uint64_t seed) {
         Mesh mesh = mesh_of(V, F);
-        if (n < 0 || n > (int64_t{1} << 31)) raise(PyExc_ValueError, "n = " + std::to_string(n) + " is outside 0..2^31");
+        // as `eval --points`: 2^31 points would be 51 GB
+        if (n < 0 || n > 10'000'000) raise(PyExc_ValueError, "n = " + std::to_string(n) + " is outside 0..10,000,000");
         std::vector<Vec3> pts = without_gil(PyExc_ValueError, [&] {
           validate(mesh);
           return sample_surface_points(mesh, n, seed);
@@ -410,12 +334,10 @@ PYBIND11_MODULE(_core, m) {
   m.def(
       "chamfer",
       [](const py::handle& P, const py::handle& Q) {
-        std::vector<Vec3> p = vec3_rows(P, "P"), q = vec3_rows(Q, "Q");
+        std::vector<Vec3> p = python::vec3_rows(P, "P"), q = python::vec3_rows(Q, "Q");
         if (p.empty() || q.empty()) raise(PyExc_ValueError, "chamfer: both point sets must be non-empty");
-        for (const auto* s : {&p, &q})
-          for (const Vec3& v : *s)
-            if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
-              raise(PyExc_ValueError, "chamfer: a point is not finite");
+        python::check_finite(p, "P");
+        python::check_finite(q, "Q");
         return without_gil(PyExc_ValueError, [&] {
           return 0.5 * (eval::mean_nearest_distance(p, q) + eval::mean_nearest_distance(q, p));
         });
@@ -427,7 +349,7 @@ PYBIND11_MODULE(_core, m) {
   m.def(
       "normal_consistency",
       [](const py::handle& V1, const py::handle& F1, const py::handle& V2, const py::handle& F2) {
-        Mesh a = mesh_of(V1, F1), b = mesh_of(V2, F2);
+        Mesh a = python::checked_mesh(V1, F1, "V1", "F1"), b = python::checked_mesh(V2, F2, "V2", "F2");
         auto r = without_gil(PyExc_ValueError, [&] {
           validate(a);
           validate(b);
@@ -447,7 +369,7 @@ PYBIND11_MODULE(_core, m) {
       "evaluate",
       [](const py::handle& V1, const py::handle& F1, const py::handle& V2, const py::handle& F2, int64_t points, uint64_t seed,
          const std::string& normalization) {
-        Mesh a = mesh_of(V1, F1), b = mesh_of(V2, F2);
+        Mesh a = python::checked_mesh(V1, F1, "V1", "F1"), b = python::checked_mesh(V2, F2, "V2", "F2");
         eval::EvalOptions o;
         o.points = points;
         o.seed = seed;

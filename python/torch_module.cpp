@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -25,26 +26,15 @@
 #include "treemesh/model/model_weights.hpp"
 #include "treemesh/model/point_input.hpp"
 #include "treemesh/util/install_paths.hpp"
+#include "array_args.hpp"
 
 namespace py = pybind11;
 using namespace treemesh;
 
 namespace {
 
-// Raises the Python exception `type` with treemesh's message (the GIL must be held). [O(1)]
-[[noreturn]] void raise(PyObject* type, const std::string& message) {
-  PyErr_SetString(type, message.c_str());
-  throw py::error_already_set();
-}
-
-// Rows handed to numpy without a copy (as in core_module.cpp). [O(1)]
-template <typename T, size_t K>
-py::array_t<T> rows_to_numpy(std::vector<std::array<T, K>>&& v) {
-  auto* owned = new std::vector<std::array<T, K>>(std::move(v));
-  py::capsule free_it(owned, [](void* p) { delete static_cast<std::vector<std::array<T, K>>*>(p); });
-  if (owned->empty()) return py::array_t<T>(std::vector<py::ssize_t>{0, py::ssize_t(K)});
-  return py::array_t<T>({py::ssize_t(owned->size()), py::ssize_t(K)}, owned->front().data(), free_it);
-}
+using python::raise;
+using python::rows_to_numpy;
 
 struct Cached {
   std::mutex run;  // one generation at a time per model (the KV cache is per call, but threads are shared)
@@ -65,52 +55,48 @@ std::shared_ptr<Cached> model_for(const std::string& spec, const std::string& dt
   return slot;
 }
 
-// points (#points by 3 numbers, finite) as Point3f rows (the GIL must be held). [O(points)]
+// points (#points by 3 numbers, finite as float32) as Point3f rows (the GIL must be held).
+// [O(points)]
 std::vector<Point3f> points_from(const py::handle& points_obj) {
-  auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(points_obj);
-  if (!a || a.ndim() != 2 || a.shape(1) != 3 || a.shape(0) < 1)
-    raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array");
+  auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(
+      python::numeric_array(points_obj, "points", 2, 3, true));
+  if (!a) raise(PyExc_ValueError, "points: not convertible to float32");
+  if (a.shape(0) < 1) raise(PyExc_ValueError, "points must be a non-empty #points by 3 float array, got 0 rows");
   std::vector<Point3f> pts(size_t(a.shape(0)));
   std::memcpy(pts.data(), a.data(), pts.size() * sizeof(Point3f));
-  for (size_t i = 0; i < pts.size(); ++i)
-    for (float c : pts[i])
-      if (!std::isfinite(c)) raise(PyExc_ValueError, "points[" + std::to_string(i) + "] is not finite");
+  python::check_finite(pts, "points");  // a double beyond float's range arrives as inf
   return pts;
 }
 
-// The arguments every decoding call checks before it loads anything. [O(1)]
-void check_decode_arguments(const std::string& dtype, int64_t max_steps, int64_t max_faces) {
-  if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
-    raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
-  if (max_steps < 0 || max_faces < 0) raise(PyExc_ValueError, "max_steps and max_faces must be >= 0");
+// A model argument that names a file must be a regular one: a folder, FIFO or device is an
+// OSError before anything opens it (random:PRESET and missing names go to the loader, which
+// says what it accepts). [O(1)]
+void check_model_file(const std::string& spec) {
+  if (spec.rfind("random:", 0) == 0) return;
+  std::error_code ec;
+  const auto st = std::filesystem::status(spec, ec);
+  if (ec || st.type() == std::filesystem::file_type::not_found) {
+    PyErr_SetString(PyExc_FileNotFoundError, ("model: " + spec + ": cannot open: no such file").c_str());
+    throw py::error_already_set();
+  }
+  if (st.type() != std::filesystem::file_type::regular)
+    raise(PyExc_OSError, "model: " + spec + " is not a regular file (" +
+                             (st.type() == std::filesystem::file_type::directory ? "a folder"
+                              : st.type() == std::filesystem::file_type::fifo    ? "a FIFO"
+                                                                                 : "a device or socket") +
+                             ")");
 }
 
-// V (#V by 3 numbers) and F (#F by 3 indices) as a checked Mesh (the GIL must be held).
-Mesh mesh_from(const py::handle& V, const py::handle& F) {
-  auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(V);
-  auto f = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(F);
-  if (!v || v.ndim() != 2 || v.shape(1) != 3) raise(PyExc_ValueError, "V must be a #V by 3 array");
-  if (!f || f.ndim() != 2 || f.shape(1) != 3) raise(PyExc_ValueError, "F must be a #F by 3 integer array");
-  Mesh m;
-  m.V.resize(size_t(v.shape(0)));
-  std::memcpy(m.V.data(), v.data(), m.V.size() * sizeof(Vec3));
-  for (py::ssize_t i = 0; i < f.shape(0); ++i) {
-    Face g;
-    for (int c = 0; c < 3; ++c) {
-      const int64_t x = f.at(i, c);
-      if (x < 0 || x >= int64_t(m.V.size()))
-        raise(PyExc_ValueError, "F[" + std::to_string(i) + "] uses vertex " + std::to_string(x) + ", outside 0.." +
-                                    std::to_string(int64_t(m.V.size()) - 1));
-      g[c] = int32_t(x);
-    }
-    m.F.push_back(g);
-  }
-  try {
-    validate(m);
-  } catch (const Error& e) {
-    raise(PyExc_ValueError, e.what());
-  }
-  return m;
+// The arguments every decoding call checks before it loads anything. [O(1)]
+void check_decode_arguments(const std::string& model, const std::string& dtype, int64_t max_steps, int64_t max_faces,
+                            int threads) {
+  if (dtype != "bf16" && dtype != "fp32" && dtype != "int8")
+    raise(PyExc_ValueError, "dtype must be 'bf16', 'fp32' or 'int8', got '" + dtype + "'");
+  // the CLI's --max-steps / --max-faces range
+  if (max_steps < 0 || max_faces < 0 || max_steps > 100'000'000 || max_faces > 100'000'000)
+    raise(PyExc_ValueError, "max_steps and max_faces must be in 0..100,000,000");
+  if (threads < 0 || threads > 4096) raise(PyExc_ValueError, "threads must be in 0..4096 (0: all cores)");
+  check_model_file(model);
 }
 
 // A completion's result for Python: (V, F, info). [O(V + F)]
@@ -158,11 +144,13 @@ PYBIND11_MODULE(_torch, m) {
          bool ignore_eos, bool reference_resampling, const std::string& dtype, const std::string& up, bool normalize,
          bool fix, int threads) {
         std::vector<Point3f> pts = points_from(points_obj);
-        check_decode_arguments(dtype, max_steps, max_faces);
+        check_decode_arguments(model, dtype, max_steps, max_faces, threads);
         if (samples < 1 || samples > kDecodeBatchRows || best_of < 0 || best_of > kDecodeBatchRows)
           raise(PyExc_ValueError, "samples and best_of must be at most " + std::to_string(kDecodeBatchRows));
         if (best_of > 0 && samples > 1) raise(PyExc_ValueError, "give samples or best_of, not both");
-        if (!(temperature >= 0)) raise(PyExc_ValueError, "temperature must be positive (0: the default schedule)");
+        if (!(temperature >= 0) || std::isinf(temperature))
+          raise(PyExc_ValueError, "temperature must be positive and finite (0: the default schedule)");
+        if (std::isinf(n_eos)) raise(PyExc_ValueError, "n_eos must be finite");
         std::string message;
         std::vector<GeneratedMesh> results;
         {
@@ -225,12 +213,11 @@ PYBIND11_MODULE(_torch, m) {
       [](const py::handle& V, const py::handle& F, const py::handle& points_obj, const py::handle& region_obj,
          const std::string& model, uint64_t seed, int64_t samples, int64_t max_steps, int64_t max_faces, int top_k,
          bool greedy, const std::string& dtype, const std::string& up, bool normalize, int threads) {
-        Mesh mesh = mesh_from(V, F);
+        Mesh mesh = python::checked_mesh(V, F, "V", "F");
         const bool remesh = !region_obj.is_none();
         std::vector<uint8_t> region;
         if (remesh) {
-          auto r = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(region_obj);
-          if (!r || r.ndim() != 1) raise(PyExc_ValueError, "region must be a 1-D array of face indices");
+          const py::array_t<int64_t> r = python::int64_array(region_obj, "region", 0);
           region.assign(mesh.F.size(), 0);
           for (py::ssize_t i = 0; i < r.shape(0); ++i) {
             const int64_t f = r.at(i);
@@ -244,9 +231,9 @@ PYBIND11_MODULE(_torch, m) {
         if (!points_obj.is_none()) {
           pts = points_from(points_obj);
         } else if (!remesh) {
-          raise(PyExc_ValueError, "complete needs the whole object's points");
+          raise(PyExc_ValueError, "points: complete needs the whole object's points (None only for remesh)");
         }
-        check_decode_arguments(dtype, max_steps, max_faces);
+        check_decode_arguments(model, dtype, max_steps, max_faces, threads);
         if (samples < 1 || samples > kDecodeBatchRows)
           raise(PyExc_ValueError, "samples must be in 1.." + std::to_string(kDecodeBatchRows));
         std::string message;

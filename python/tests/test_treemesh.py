@@ -119,11 +119,11 @@ def test_bad_input_raises_with_the_reason(tmp_path):
     V, F = treemesh.read_mesh(NUT)
     with pytest.raises(ValueError, match="V must be #V by 3"):
         treemesh.tokenize(V[:, :2], F)
-    with pytest.raises(ValueError, match="F must hold integers"):
+    with pytest.raises(TypeError, match="F must hold integers"):
         treemesh.tokenize(V, F.astype(np.float64))
     bad = F.copy()
     bad[5, 1] = len(V) + 3
-    with pytest.raises(ValueError, match="face 5"):
+    with pytest.raises(ValueError, match=r"F\[5, 1\] = \d+ is not a row of V"):
         treemesh.tokenize(V, bad)
     with pytest.raises(ValueError, match="does not fit int32"):
         treemesh.tokenize(V, F.astype(np.int64) + (1 << 32))
@@ -167,7 +167,7 @@ def test_detokenize_is_garbage_safe():
         treemesh.detokenize(np.array([0, 1, 2]), 3, inputs=np.zeros((2, 2), dtype=np.int32))
     with pytest.raises(ValueError, match="num_vertices"):
         treemesh.detokenize(np.array([0, 1, 2]))
-    with pytest.raises(ValueError, match="must hold integers"):
+    with pytest.raises(TypeError, match="targets must hold integers"):
         treemesh.detokenize(np.array([0.5]), 3)
 
 
@@ -209,7 +209,7 @@ def test_generate_with_the_tiny_model(tmp_path):
     assert np.array_equal(V, V2) and np.array_equal(F, F2)
     with pytest.raises(ValueError, match="points must be"):
         treemesh.generate(P[:, :2], model=st)
-    with pytest.raises(ValueError, match="cannot open"):
+    with pytest.raises(FileNotFoundError, match="model: .*none.safetensors: cannot open"):
         treemesh.generate(P, model=str(tmp_path / "none.safetensors"))
     path, source = treemesh.default_model()
     assert os.path.isfile(path) and source in ("installed default", "source tree default", "$TREEMESH_MODEL")

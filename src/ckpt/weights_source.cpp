@@ -5,6 +5,8 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <sys/stat.h>
+
 #include <cerrno>
 #include <cstring>
 #include <optional>
@@ -70,8 +72,14 @@ WeightsSource WeightsSource::open(const std::string& path) {
   unsigned char head[9] = {0};
   ssize_t got = 0;
   {
-    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    // O_NONBLOCK and a regular file only: a FIFO would block the open, /dev/zero never end
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+      ::close(fd);
+      fail("{}: not a regular file ({})", path, S_ISDIR(st.st_mode) ? "a folder" : S_ISFIFO(st.st_mode) ? "a FIFO" : "a device or socket");
+    }
     got = ::pread(fd, head, sizeof head, 0);
     ::close(fd);
     if (got < 4) fail("{}: not a weights file (only {} bytes)", path, got < 0 ? 0 : got);

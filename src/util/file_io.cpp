@@ -8,21 +8,17 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <fstream>
 #include <random>
-#include <sstream>
 
 #include "treemesh/error.hpp"
 
 namespace treemesh {
 
 std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail("{}: cannot open: {}", path, std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) fail("{}: read error", path);
-  return ss.str();
+  const ReadOnlyFile f = ReadOnlyFile::open(path);
+  std::string bytes(size_t(f.size()), '\0');
+  if (!f.read_at(0, bytes.data(), bytes.size())) fail("{}: read error (or the file shrank while read)", path);
+  return bytes;
 }
 
 void write_file_atomic(const std::string& path, const std::string& bytes) {
@@ -33,10 +29,15 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
 
 ReadOnlyFile ReadOnlyFile::open(const std::string& path) {
   ReadOnlyFile f;
-  f.fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: opening a FIFO without a writer would wait forever; what is not a regular
+  // file (a FIFO, /dev/zero, a folder) is refused before a byte is read.
+  f.fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (f.fd_ < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
   struct stat st {};
-  if (::fstat(f.fd_, &st) != 0 || !S_ISREG(st.st_mode)) fail("{}: not a regular file", path);
+  if (::fstat(f.fd_, &st) != 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+  if (!S_ISREG(st.st_mode))
+    fail("{}: not a regular file ({})", path,
+         S_ISDIR(st.st_mode) ? "a folder" : S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISCHR(st.st_mode) ? "a device" : "a socket or device");
   f.size_ = static_cast<uint64_t>(st.st_size);
   return f;
 }
