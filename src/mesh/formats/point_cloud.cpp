@@ -46,7 +46,8 @@ PlyHeader parse_ply_header(std::string_view bytes, const std::string& path) {
       else if (f != "ascii") fail("{}: PLY format {} is not supported", path, f);
     } else if (w == "element") {
       int64_t n = 0;
-      ls >> current >> n;
+      ls >> current >> n;  // past int64 n is INT64_MAX: refused by the data that follows
+      if (n < 0) fail("{}: PLY element {} has {} items", path, current, n);
       if (current == "vertex") {
         h.vertices = n;
         if (seen_element) h.vertex_first = false;
@@ -77,8 +78,10 @@ std::vector<Point3f> parse_xyz_points(std::string_view bytes, const std::string&
     std::istringstream ls(line);
     double x, y, z;
     if (!(ls >> x >> y >> z)) fail("{}: line {}: expected three numbers", where, lineno);
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) fail("{}: line {}: not finite", where, lineno);
-    pts.push_back({float(x), float(y), float(z)});
+    const Point3f p{float(x), float(y), float(z)};  // 1e39 is a double but no float: checked as stored
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+      fail("{}: line {}: not finite (as float32)", where, lineno);
+    pts.push_back(p);
   }
   return pts;
 }
@@ -130,7 +133,10 @@ std::vector<Point3f> parse_ply_points(std::string_view bytes, const std::string&
       std::vector<double> vals(h.vertex_props.size());
       for (auto& x : vals)
         if (!(in >> x)) fail("{}: PLY vertex {}: expected {} numbers", where, v, vals.size());
-      pts.push_back({float(vals[size_t(xi)]), float(vals[size_t(yi)]), float(vals[size_t(zi)])});
+      const Point3f p{float(vals[size_t(xi)]), float(vals[size_t(yi)]), float(vals[size_t(zi)])};
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+        fail("{}: vertex {} is not finite (as float32)", where, v);
+      pts.push_back(p);
     }
   }
   return pts;

@@ -3,7 +3,9 @@
 // (the Point Cloud Library's format: DATA ascii or binary; x, y, z fields as F 4 or F 8;
 // points with a non-finite coordinate skipped, as organized clouds mark holes with NaN).
 // Every size in a header is checked against the file before anything is allocated.
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <sstream>
 
@@ -47,7 +49,7 @@ std::vector<Point3f> parse_pts_points(std::string_view bytes, const std::string&
   std::string rest;
   if ((fs >> count) && !(fs >> rest)) {
     std::vector<Point3f> pts = parse_xyz_points(nl == std::string_view::npos ? "" : bytes.substr(nl + 1), where);
-    if (count >= 0 && size_t(count) != pts.size())
+    if (count < 0 || size_t(count) != pts.size())
       fail("{}: the count line says {} points, the file holds {}", where, count, pts.size());
     return pts;
   }
@@ -76,9 +78,9 @@ std::vector<Point3f> parse_npy_points(std::string_view bytes, const std::string&
   if (std::sscanf(shape.c_str(), "(%lld, %lld)", &n, &cols) != 2 || n < 0)
     fail("{}: npy shape {} is not N x 3 or N x 6", where, shape);
   if (cols != 3 && cols != 6) fail("{}: npy shape {} is not N x 3 or N x 6", where, shape);
-  if (size_t(n) > r.remaining() / (size_t(cols) * item))
-    fail("{}: npy shape {} needs {} bytes of data, the file has {}", where, shape,
-         (unsigned long long)n * (unsigned long long)cols * item, r.remaining());
+  if (size_t(n) > r.remaining() / (size_t(cols) * item))  // the product could wrap: not printed
+    fail("{}: npy shape {} needs more data than the file has ({} bytes of {}-byte values)", where, shape, r.remaining(),
+         item);
   std::vector<Point3f> pts;
   pts.reserve(size_t(n));
   for (long long i = 0; i < n; ++i) {
@@ -115,7 +117,10 @@ std::vector<Point3f> parse_pcd_points(std::string_view bytes, const std::string&
     else if (key == "TYPE") types = words();
     else if (key == "SIZE" || key == "COUNT") {
       std::vector<int>& dst = key == "SIZE" ? sizes : counts;
-      for (auto& s : words()) dst.push_back(std::atoi(s.c_str()));
+      for (auto& s : words()) {  // strtol and a clamp: atoi's overflow is undefined
+        const long v = std::strtol(s.c_str(), nullptr, 10);
+        dst.push_back(int(std::clamp<long>(v, -1, 1 << 30)));
+      }
     } else if (key == "POINTS") ls >> points;
     else if (key == "DATA") {
       ls >> data;
@@ -161,6 +166,11 @@ std::vector<Point3f> parse_pcd_points(std::string_view bytes, const std::string&
       if (finite3(q)) pts.push_back(q);
     }
   } else if (data == "ascii") {
+    // Each value takes two bytes at least (a digit and a separator): more columns than the
+    // data could hold is a lying header, refused before vals is allocated (200 fields of
+    // COUNT 2^20 would be 1.6 GB from a 2 KB file).
+    if (points > 0 && columns > (bytes.size() - data_offset) / 2 + 1)
+      fail("{}: PCD header claims {} values per point, the data holds {} bytes", where, columns, bytes.size() - data_offset);
     std::istringstream in{std::string(bytes.substr(data_offset))};
     std::vector<double> vals(columns);
     for (long long p = 0; p < points; ++p) {
