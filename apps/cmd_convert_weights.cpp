@@ -53,9 +53,13 @@ int run(const Options& o) {
     src.check_point_embed_basis();
     // Every weight of the model is a float: an integer or bool tensor under a weight's name
     // would be written and then refused by every loader.
-    for (const auto& t : src.tensors())
+    for (const auto& t : src.tensors()) {
+      if (t.dtype == DType::Int8 && !src.int8_scale(t))
+        fail("{}: int8 weights '{}' have no scale tensor '{}'", o.input, printable(t.name, 200),
+             printable(int8_scale_name(t.name), 200));
       if (!dtype_is_floating(t.dtype) && !src.int8_scale(t))
         fail("{}: tensor '{}' is {}, not a floating-point weight", o.input, printable(t.name, 200), dtype_name(t.dtype));
+    }
   }
   const bool keep = o.dtype == "keep", to_int8 = o.dtype == "int8";
   // int8: the decode weights as int8 with per-row scales, every other float as bf16 (the

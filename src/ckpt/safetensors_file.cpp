@@ -33,6 +33,40 @@ constexpr DTypeName kNames[] = {
 };
 
 
+// The first name the header's top-level object holds twice, or "". A JSON parser keeps one
+// of the two silently (nlohmann the last), so a file with an int8 and a bf16 entry for one
+// weight would load whichever came second; the file is refused instead. A second, flat SAX
+// pass over the header (depth-limited already by the first). [O(header)]
+struct TopLevelKeys {
+  using json = nlohmann::json;
+  int depth = 0;
+  std::unordered_set<std::string> seen;
+  std::string duplicate;
+  bool null() { return true; }
+  bool boolean(bool) { return true; }
+  bool number_integer(json::number_integer_t) { return true; }
+  bool number_unsigned(json::number_unsigned_t) { return true; }
+  bool number_float(json::number_float_t, const std::string&) { return true; }
+  bool string(std::string&) { return true; }
+  bool binary(json::binary_t&) { return true; }
+  bool start_object(std::size_t) { return ++depth, true; }
+  bool end_object() { return --depth, true; }
+  bool start_array(std::size_t) { return ++depth, true; }
+  bool end_array() { return --depth, true; }
+  bool key(std::string& k) {
+    if (depth != 1 || seen.insert(k).second) return true;
+    duplicate = k;
+    return false;  // stops the pass
+  }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) { return false; }
+};
+
+std::string duplicate_top_level_key(const std::string& text) {
+  TopLevelKeys keys;
+  nlohmann::json::sax_parse(text, &keys, nlohmann::json::input_format_t::json, false);
+  return keys.duplicate;
+}
+
 // A header number that must be a non-negative integer (JSON also has -1, 2.5 and 1e3, and a
 // negative or fractional offset must not be cast into a valid-looking one). [O(1)]
 uint64_t header_uint(const nlohmann::json& v, const std::string& path, const std::string& name, const char* field) {
@@ -136,6 +170,8 @@ SafetensorsFile SafetensorsFile::open(const std::string& path) {
   if (text.empty() || text[0] != '{') fail("{}: the header does not start with '{{' (not a safetensors file)", path);
   const nlohmann::json j = parse_untrusted_json(text, path + ": header");
   if (!j.is_object()) fail("{}: the header is a JSON {}, not an object", path, j.type_name());
+  if (const std::string dup = duplicate_top_level_key(text); !dup.empty())
+    fail("{}: the header lists tensor '{}' twice (which copy is meant?)", path, printable(dup, 200));
   for (const auto& [k, v] : j.items()) {
     if (k == "__metadata__") {
       if (!v.is_object()) fail("{}: __metadata__ is a JSON {}, not an object", path, v.type_name());

@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <optional>
 #include <unordered_map>
@@ -17,6 +18,7 @@
 #include "treemesh/ckpt/safetensors_file.hpp"
 #include "treemesh/ckpt/torch_checkpoint.hpp"
 #include "treemesh/util/json_limits.hpp"
+#include "treemesh/util/printable.hpp"
 #include "treemesh/ckpt/weights_file.hpp"
 
 namespace treemesh {
@@ -106,6 +108,16 @@ WeightsSource WeightsSource::open(const std::string& path) {
   for (size_t i = 0; i < impl->tensors.size(); ++i) impl->by_name.emplace(impl->tensors[i].name, i);
   WeightsSource s;
   s.impl_ = std::move(impl);
+  // Every scale finite and >= 0, read once here (one float per row): a NaN scale turns its
+  // whole row into NaN and a negative one flips it, and nothing downstream would notice.
+  for (const auto& [name, sc] : s.impl_->int8_scales) {
+    std::vector<float> v(static_cast<size_t>(sc.numel()));
+    s.read(sc, v.data(), v.size() * sizeof(float));
+    for (size_t r = 0; r < v.size(); ++r)
+      if (!std::isfinite(v[r]) || v[r] < 0)
+        fail("{}: '{}' (the scale of int8 weights '{}') is {} at row {}: a scale must be finite and >= 0", path,
+             printable(sc.name, 200), printable(name, 200), v[r], r);
+  }
   return s;
 }
 
@@ -209,6 +221,9 @@ void WeightsSource::read_as(const SourceTensor& t, DType to, void* dst, size_t b
     dequantize_rows_int8(q.data(), scale.data(), t.shape[0], t.shape[1], to, dst);
     return;
   }
+  if (t.dtype == DType::Int8 && dtype_is_floating(to))
+    fail("{}: int8 weights '{}' have no scale tensor '{}' (float32 [{}]): not an int8 weights file treemesh wrote",
+         impl_->path, printable(t.name, 200), printable(int8_scale_name(t.name), 200), t.shape.empty() ? 0 : t.shape[0]);
   if (!dtype_is_floating(t.dtype) || !dtype_is_floating(to))
     fail("{}: tensor '{}' is {}, cannot load it as {}", impl_->path, t.name, dtype_name(t.dtype), dtype_name(to));
   std::vector<unsigned char> tmp(t.bytes());

@@ -69,6 +69,9 @@ LoadedModel load_model(const std::string& path, const LoadOptions& opt) {
     if (rec.name == kPointEmbedBasisKey) continue;  // the model already holds the exact values
     torch::Tensor& p = dst.at(rec.name);
     const SourceTensor* scale = src.int8_scale(rec);
+    if (rec.dtype == DType::Int8 && !scale)
+      fail("{}: int8 weights '{}' have no scale tensor '{}' (float32 [{}])", path, rec.name,
+           int8_scale_name(rec.name), rec.shape.empty() ? 0 : rec.shape[0]);
     if (!dtype_is_floating(rec.dtype) && !scale)
       fail("{}: tensor {} has non-floating dtype {}", path, rec.name, dtype_name(rec.dtype));
     if (scale && int8_decode) {  // read once: the int8 values for the kernel, dequantized for the rest

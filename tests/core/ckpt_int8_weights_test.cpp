@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <map>
 
 #include "ckpt_test_util.hpp"
@@ -168,4 +169,124 @@ TEST(CkptInt8Weights, RefusesAScaleOfTheWrongShapeOrDtype) {
   std::vector<float> v(32, 1.f);
   ok.read_as(ok.tensors()[0], DType::Float32, v.data(), v.size() * 4);
   for (float x : v) EXPECT_EQ(x, 0.f);  // scales of 0
+}
+
+namespace {
+
+// The bundled model as an int8 safetensors file, made once by the CLI.
+const std::string& bundled_int8() {
+  static const std::string path = [] {
+    const std::string out = ckpt_test::scratch("hostile_int8.safetensors");
+    auto [rc, log] = run_cli("convert-weights " + kBundled + " -o " + out + " --dtype int8");
+    EXPECT_EQ(rc, 0) << log;
+    return out;
+  }();
+  return path;
+}
+
+// The message of WeightsSource::open(path) followed by reading every tensor as bf16, or "".
+std::string load_error(const std::string& path) {
+  try {
+    WeightsSource s = WeightsSource::open(path);
+    for (const auto& t : s.tensors()) read_bf16(s, t);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A copy of the real int8 file with tensor `name` left out (the rest rewritten as they are),
+// or with one more tensor appended. [O(file)]
+void rewrite(const std::string& from, const std::string& to, const std::string& drop) {
+  const SafetensorsFile f = SafetensorsFile::open(from);
+  std::vector<SafetensorsWriter::Spec> specs;
+  for (const auto& t : f.tensors())
+    if (t.name != drop) specs.push_back({t.name, t.dtype, t.shape});
+  SafetensorsWriter w(to, specs, f.metadata());
+  for (const auto& t : f.tensors()) {
+    if (t.name == drop) continue;
+    std::vector<unsigned char> b(t.bytes());
+    f.read_tensor(t, b.data(), b.size());
+    w.write_next(b.data(), b.size());
+  }
+  w.finish();
+}
+
+}  // namespace
+
+// NaN, inf and negative scales in a real int8 file (row 3 of one decoder scale set by hand)
+// used to load: the row's weights became NaN (or flipped) and decoding went on with them.
+// Each is now one line naming the scale, its weight and the row.
+TEST(CkptInt8Weights, NonFiniteOrNegativeScalesAreRefusedNamingTheTensor) {
+  const std::string good = bundled_int8();
+  ASSERT_EQ(load_error(good), "");
+  const SafetensorsFile f = SafetensorsFile::open(good);
+  const SafetensorsTensor* sc = nullptr;
+  for (const auto& t : f.tensors())
+    if (!sc && t.name.rfind("decoder.", 0) == 0 && t.name.size() > 6 && t.name.substr(t.name.size() - 6) == "_scale")
+      sc = &t;
+  ASSERT_NE(sc, nullptr);
+  const std::string weight = sc->name.substr(0, sc->name.size() - 6);
+  const std::string bytes = ckpt_test::slurp(good);
+  for (float bad : {std::nanf(""), INFINITY, -0.5f}) {
+    std::string b = bytes;
+    const size_t at = 8 + f.header_bytes() + sc->begin + 3 * sizeof(float);
+    std::memcpy(&b[at], &bad, sizeof bad);
+    const std::string path = ckpt_test::scratch("bad_scale_value.safetensors");
+    ckpt_test::spit(path, b);
+    const std::string m = load_error(path);
+    SCOPED_TRACE(m);
+    EXPECT_NE(m.find("'" + sc->name + "' (the scale of int8 weights '" + weight + "')"), std::string::npos);
+    EXPECT_NE(m.find("at row 3: a scale must be finite and >= 0"), std::string::npos);
+    EXPECT_EQ(m.find('\n'), std::string::npos);
+    // and through the CLI: exit 1, one line
+    auto [rc, log] = run_cli("convert-weights " + path + " -o " + ckpt_test::scratch("nan_out.safetensors"));
+    EXPECT_EQ(rc, 1) << log;
+    EXPECT_NE(log.find(sc->name), std::string::npos) << log;
+  }
+}
+
+// A real int8 file with one scale left out: its weight is a bare int8 tensor, which used to
+// be "tensor X is int8, cannot load it as bf16"; now the message says which scale is missing.
+TEST(CkptInt8Weights, AMissingScaleIsNamed) {
+  const std::string path = ckpt_test::scratch("missing_scale.safetensors");
+  rewrite(bundled_int8(), path, "fc_edges.weight_scale");
+  const std::string m = load_error(path);
+  EXPECT_NE(m.find("int8 weights 'fc_edges.weight' have no scale tensor 'fc_edges.weight_scale'"), std::string::npos) << m;
+  EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  auto [rc, log] = run_cli("convert-weights " + path + " -o " + ckpt_test::scratch("missing_out.tmw") + " --dtype bf16");
+  EXPECT_EQ(rc, 1) << log;
+  EXPECT_NE(log.find("fc_edges.weight_scale"), std::string::npos) << log;
+}
+
+// A safetensors header naming one weight twice, int8 (with its scale) and bf16: JSON keeps
+// one of the two silently (nlohmann the last), so the file loaded the bf16 copy and the int8
+// bytes fell into a "gap" that named another tensor. Now one line names the weight.
+TEST(CkptInt8Weights, AWeightListedTwiceIsRefusedNamingIt) {
+  const std::string real = bundled_int8();
+  const SafetensorsFile f = SafetensorsFile::open(real);
+  const SafetensorsTensor* w = f.find("fc_edges.weight");
+  ASSERT_NE(w, nullptr);
+  ASSERT_EQ(w->dtype, DType::Int8);
+  const std::string bytes = ckpt_test::slurp(real);
+  std::string header = bytes.substr(8, f.header_bytes());
+  while (!header.empty() && header.back() == ' ') header.pop_back();
+  ASSERT_EQ(header.back(), '}');
+  const uint64_t data = bytes.size() - 8 - f.header_bytes();
+  const uint64_t extra = uint64_t(w->numel()) * 2;  // its bf16 copy, appended after the data
+  header.pop_back();
+  header += ",\"fc_edges.weight\":{\"dtype\":\"BF16\",\"shape\":[" + std::to_string(w->shape[0]) + "," +
+            std::to_string(w->shape[1]) + "],\"data_offsets\":[" + std::to_string(data) + "," +
+            std::to_string(data + extra) + "]}}";
+  std::string out;
+  for (int i = 0; i < 8; ++i) out += char((header.size() >> (8 * i)) & 0xFF);
+  out += header + bytes.substr(8 + f.header_bytes()) + std::string(extra, '\0');
+  const std::string path = ckpt_test::scratch("twice.safetensors");
+  ckpt_test::spit(path, out);
+  const std::string m = load_error(path);
+  EXPECT_NE(m.find("the header lists tensor 'fc_edges.weight' twice"), std::string::npos) << m;
+  EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  auto [rc, log] = run_cli("inspect-model " + path);
+  EXPECT_EQ(rc, 1) << log;
+  EXPECT_NE(log.find("'fc_edges.weight' twice"), std::string::npos) << log;
 }

@@ -209,9 +209,9 @@ TEST(CkptSafetensors, RefusesTruncatedLyingAndOverlappingHeaders) {
        "__metadata__ value 'k' is a JSON number, not a string"},
       {R"({"__metadata__":{"treemesh_config":"[1]"}})", "", "__metadata__ treemesh_config is a JSON array, not an object"},
       {R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]})", "AAAABBBB", "not valid JSON"},
-      // The same name twice: JSON keeps one, the other's range is then a gap.
+      // The same name twice: JSON would keep one silently; the name is refused
       {R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},"a":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})",
-       "AAAABBBB", "bytes 0..4 of the data belong to no tensor"},
+       "AAAABBBB", "the header lists tensor 'a' twice"},
   };
   for (const auto& c : cases) {
     const std::string e = error_of(file_of(c.header, c.data));
