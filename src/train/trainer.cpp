@@ -2,6 +2,8 @@
 #include "treemesh/util/json_limits.hpp"
 #include "treemesh/train/trainer.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -300,14 +302,60 @@ std::string format_duration(double s) {
   return fmt::format("{}m{:02d}s", t / 60, t % 60);
 }
 
-// The run folder before step 1: created, rid of the temporary folders of a run killed while
-// saving a checkpoint, with this run's config.json. [O(files in checkpoints/)]
-void prepare_run_folder(const fs::path& out, const TrainConfig& cfg) {
+// The run folder's lock: OUT/train.lock, flock'ed for the life of the run and holding the
+// run's PID, so a second `train` on one folder is refused before it touches anything (two
+// runs would interleave log lines and overwrite each other's checkpoints). The kernel drops
+// the lock when the process dies, however it dies: a stale file locks nothing.
+class RunFolderLock {
+ public:
+  RunFolderLock() = default;
+  // Takes the lock or throws Error naming the holder's PID. [O(1)]
+  explicit RunFolderLock(const fs::path& out) {
+    const std::string path = (out / "train.lock").string();
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NONBLOCK, 0644);
+    if (fd_ < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int e = errno;
+      char buf[32] = {0};
+      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+      std::string pid = n > 0 ? std::string(buf, size_t(n)) : "";
+      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+      ::close(fd_);
+      fd_ = -1;
+      if (e != EWOULDBLOCK) fail("{}: cannot lock: {}", path, std::strerror(e));
+      fail("{}: another treemesh train (PID {}) is running in this run folder: wait for it, or stop it first",
+           out.string(), pid.empty() ? "unknown" : pid);
+    }
+    const std::string me = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) != ssize_t(me.size()))
+      fail("{}: cannot write: {}", path, std::strerror(errno));
+  }
+  RunFolderLock(RunFolderLock&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
+  RunFolderLock& operator=(RunFolderLock&& o) noexcept {
+    std::swap(fd_, o.fd_);
+    return *this;
+  }
+  RunFolderLock(const RunFolderLock&) = delete;
+  RunFolderLock& operator=(const RunFolderLock&) = delete;
+  ~RunFolderLock() {
+    if (fd_ >= 0) ::close(fd_);  // the file stays: removing it would race a run taking it
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+// The run folder before step 1: created and locked (RunFolderLock), rid of the temporary
+// folders of a run killed while saving a checkpoint, with this run's config.json. Returns
+// the lock, held until the run ends. [O(files in checkpoints/)]
+RunFolderLock prepare_run_folder(const fs::path& out, const TrainConfig& cfg) {
   fs::create_directories(out);
+  RunFolderLock lock(out);  // before anything is removed or written: a second run changes nothing
   if (fs::exists(out / "checkpoints"))
     for (auto& e : fs::directory_iterator(out / "checkpoints"))
       if (e.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(e.path());
   write_file_atomic((out / "config.json").string(), train_config_to_json(cfg));
+  return lock;
 }
 
 // Weights only from cfg.init_weights (a warm start: the optimizer stays fresh). The file's
@@ -765,7 +813,8 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
   const torch::Device device = training_device(cfg.device, group ? distributed_env_from_environment() : DistributedEnv{});
   c10::OptionalDeviceGuard on_device;
   if (device.is_cuda()) on_device.reset_device(device);
-  if (!group || group->rank() == 0) prepare_run_folder(out_str, cfg);
+  RunFolderLock lock;
+  if (!group || group->rank() == 0) lock = prepare_run_folder(out_str, cfg);
   // "auto" precision made concrete for this device (the run folder keeps the asked one, so a
   // resume on another machine chooses again)
   TrainConfig resolved = cfg;

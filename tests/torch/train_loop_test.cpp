@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
@@ -356,6 +357,47 @@ TEST(TrainLoop, RelativePathsResumeFromAnywhereAndSigtermExits143) {
   ASSERT_TRUE(wait_or_kill(pid, 120, &st));
   EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 143) << st;
   EXPECT_FALSE(latest_checkpoint(dir + "/long").empty());
+  fs::remove_all(dir);
+}
+
+// Two `train`s on one run folder: the second is refused by the folder's lock (exit 1, one
+// line naming the first's PID) before it changes anything, config.json included, and so is a
+// --resume of the running folder; once the first is gone, so is its lock. Before, the second
+// run overwrote config.json and both appended to log.jsonl and wrote checkpoints.
+TEST(TrainLoop, ASecondTrainOnOneRunFolderIsRefusedWithTheFirstsPid) {
+  TrainConfig c = test::small_train_config();
+  c.steps = 100000, c.checkpoint_every = 100000, c.val_every = 100000;
+  const std::string dir = temp_dir("two_writers"), cli = treemesh::test::cli();
+  fs::create_directories(dir);
+  write_file_atomic(dir + "/long.json", train_config_to_json(c));
+  c.steps = 3;
+  write_file_atomic(dir + "/short.json", train_config_to_json(c));
+  pid_t pid = 0;
+  run_cli({"train", "--config", dir + "/long.json", "--out", dir + "/run", "-q"}, {}, &pid);
+  for (int i = 0; i < 1200 && !(fs::exists(dir + "/run/log.jsonl") && !read_log(dir + "/run").empty()); ++i)
+    ::usleep(100000);
+  ASSERT_TRUE(fs::exists(dir + "/run/log.jsonl"));
+  const std::string config = read_file(dir + "/run/config.json");
+  for (const std::string& second : {" train --config " + dir + "/short.json --out " + dir + "/run -q 2>&1",
+                                   " train --resume --out " + dir + "/run -q 2>&1"}) {
+    std::string out;
+    EXPECT_EQ(test::run(cli + second, &out), 1) << out;
+    EXPECT_NE(out.find("another treemesh train (PID " + std::to_string(pid) + ") is running"), std::string::npos)
+        << out;
+    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+    EXPECT_EQ(read_file(dir + "/run/config.json"), config);
+  }
+  ::kill(pid, SIGTERM);
+  int st = 0;
+  ASSERT_TRUE(wait_or_kill(pid, 120, &st));
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 143) << st;
+  int64_t last = 0;
+  for (const auto& j : read_log(dir + "/run")) last = std::max(last, j.value("step", int64_t{0}));
+  std::string out;
+  EXPECT_EQ(test::run(cli + " train --resume --out " + dir + "/run --steps " + std::to_string(last + 1) + " -q 2>&1",
+                      &out),
+            0)
+      << out;
   fs::remove_all(dir);
 }
 
