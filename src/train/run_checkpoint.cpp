@@ -1,6 +1,8 @@
 // A training run's folder and checkpoints (see run_checkpoint.hpp).
 #include "run_checkpoint.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -148,12 +150,39 @@ void load_checkpoint(const fs::path& ckpt, TreeMeshGPT& model, torch::optim::Ada
   }
 }
 
-void prepare_run_folder(const fs::path& out, const TrainConfig& cfg) {
+RunFolderLock::RunFolderLock(const fs::path& out) {
+  const std::string path = (out / "train.lock").string();
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NONBLOCK, 0644);
+  if (fd_ < 0) fail("{}: cannot open: {}", path, std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    char buf[32] = {0};
+    const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+    std::string pid = n > 0 ? std::string(buf, size_t(n)) : "";
+    while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+    ::close(fd_);
+    fd_ = -1;
+    if (e != EWOULDBLOCK) fail("{}: cannot lock: {}", path, std::strerror(e));
+    fail("{}: another treemesh train (PID {}) is running in this run folder: wait for it, or stop it first",
+         out.string(), pid.empty() ? "unknown" : pid);
+  }
+  const std::string me = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) != ssize_t(me.size()))
+    fail("{}: cannot write: {}", path, std::strerror(errno));
+}
+
+RunFolderLock::~RunFolderLock() {
+  if (fd_ >= 0) ::close(fd_);  // the file stays: removing it would race a run taking it
+}
+
+RunFolderLock prepare_run_folder(const fs::path& out, const TrainConfig& cfg) {
   fs::create_directories(out);
+  RunFolderLock lock(out);  // before anything is removed or written: a second run changes nothing
   if (fs::exists(out / "checkpoints"))
     for (auto& e : fs::directory_iterator(out / "checkpoints"))
       if (e.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(e.path());
   write_file_atomic((out / "config.json").string(), train_config_to_json(cfg));
+  return lock;
 }
 
 std::string latest_checkpoint(const std::string& out, int64_t* step) {

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include "treemesh/nn/treemeshgpt.hpp"
 #include "treemesh/train/train_config.hpp"
@@ -17,9 +18,32 @@ namespace treemesh {
 // "step-00000042": the folder name of step 42's checkpoint. [O(1)]
 std::string checkpoint_dir_name(int64_t step);
 
-// The run folder before step 1: created, rid of the temporary folders of a run killed while
-// saving a checkpoint, with this run's config.json. [O(files in checkpoints/)]
-void prepare_run_folder(const std::filesystem::path& out, const TrainConfig& cfg);
+// The run folder's lock: OUT/train.lock, flock'ed for the life of the run and holding the
+// run's PID, so a second `train` on one folder is refused before it touches anything (two
+// runs would interleave log lines and overwrite each other's checkpoints). The kernel drops
+// the lock when the process dies, however it dies: a stale file locks nothing.
+class RunFolderLock {
+ public:
+  RunFolderLock() = default;
+  // Takes the lock or throws Error naming the holder's PID. [O(1)]
+  explicit RunFolderLock(const std::filesystem::path& out);
+  RunFolderLock(RunFolderLock&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
+  RunFolderLock& operator=(RunFolderLock&& o) noexcept {
+    std::swap(fd_, o.fd_);
+    return *this;
+  }
+  RunFolderLock(const RunFolderLock&) = delete;
+  RunFolderLock& operator=(const RunFolderLock&) = delete;
+  ~RunFolderLock();
+
+ private:
+  int fd_ = -1;
+};
+
+// The run folder before step 1: created and locked (RunFolderLock), rid of the temporary
+// folders of a run killed while saving a checkpoint, with this run's config.json. Returns
+// the lock, held until the run ends. [O(files in checkpoints/)]
+RunFolderLock prepare_run_folder(const std::filesystem::path& out, const TrainConfig& cfg);
 
 // Step `step`'s checkpoint of `model` and `opt` (and the CPU generator's state) under OUT,
 // then checkpoint.json; keeps the newest cfg.keep_checkpoints. A full disk is one Error that

@@ -519,7 +519,8 @@ TrainResult train_model(const TrainConfig& cfg, const TrainData& data, const std
   const torch::Device device = training_device(cfg.device, group ? distributed_env_from_environment() : DistributedEnv{});
   c10::OptionalDeviceGuard on_device;
   if (device.is_cuda()) on_device.reset_device(device);
-  if (!group || group->rank() == 0) prepare_run_folder(out_str, cfg);
+  RunFolderLock lock;
+  if (!group || group->rank() == 0) lock = prepare_run_folder(out_str, cfg);
   // "auto" precision made concrete for this device (the run folder keeps the asked one, so a
   // resume on another machine chooses again)
   TrainConfig resolved = cfg;
