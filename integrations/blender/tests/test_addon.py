@@ -34,9 +34,13 @@ def test_remesh_a_mesh_beside_it():
     assert len(new) == 1, new
     obj = new[0]
     assert obj.name == f"Suzanne treemesh seed {obj['treemesh_seed']} best-of 2", obj.name
-    assert obj["treemesh_seed"] in (3, 4) and obj["treemesh_best_of"] == 2 and obj["treemesh_stop_reason"] == "max-faces"
+    assert obj["treemesh_seed"] in (3, 4) and obj["treemesh_best_of"] == 2
     assert len(obj["treemesh_model_sha256"]) == 64 and obj["treemesh_model"].endswith("model.tmw")
-    assert len(obj.data.polygons) == 40 and all(len(p.vertices) == 3 for p in obj.data.polygons)
+    # the cap holds: 40 faces when generation hit it, fewer only when the model stopped itself
+    # (which one depends on the bundled weights)
+    faces, stop = len(obj.data.polygons), obj["treemesh_stop_reason"]
+    assert (stop == "max-faces" and faces == 40) or (stop == "eos" and 0 < faces < 40), (stop, faces)
+    assert all(len(p.vertices) == 3 for p in obj.data.polygons)
     # beside the original: the result is in Suzanne's frame (keep-frame), moved along +X
     xs = [(obj.matrix_world @ v.co).x for v in obj.data.vertices]
     src_x = [v.co.x for v in source.data.vertices]

@@ -1,7 +1,8 @@
-// More point-cloud readers: .pts (an optional count line, then "x y z ..." lines), .npy
-// (numpy arrays N x 3 or N x 6, float32 / float64, C order: MeshAnything's input) and .pcd
-// (the Point Cloud Library's format: DATA ascii or binary; x, y, z fields as F 4 or F 8;
-// points with a non-finite coordinate skipped, as organized clouds mark holes with NaN).
+// The .pts, .npy and .pcd point-cloud readers (point_cloud.cpp has .xyz and .ply): .pts (an
+// optional count line, then "x y z ..." lines), .npy (numpy arrays N x 3 or N x 6, float32 /
+// float64, C order: MeshAnything's input) and .pcd (the Point Cloud Library's format: DATA
+// ascii or binary; x, y, z fields as F 4 or F 8; points with a non-finite coordinate skipped,
+// as organized clouds mark holes with NaN).
 // Every size in a header is checked against the file before anything is allocated.
 #include <algorithm>
 #include <cmath>
