@@ -5,12 +5,17 @@ Both are optional: each is imported when a conversion is called, not by `import 
 import numpy as np
 
 
-def _trimesh():
+def _optional(module, what, install):
+    """The optional package `module`, imported now; ImportError saying what needs it and how to
+    install it when it is missing."""
     try:
-        import trimesh
+        return __import__(module)
     except ImportError as e:
-        raise ImportError(f"treemesh.to_trimesh / from_trimesh need the trimesh package (pip install trimesh): {e}") from e
-    return trimesh
+        raise ImportError(f"treemesh.{what} need {install}: {e}") from e
+
+
+def _trimesh():
+    return _optional("trimesh", "to_trimesh / from_trimesh", "the trimesh package (pip install trimesh)")
 
 
 def _checked(V, F):
@@ -48,11 +53,7 @@ def from_trimesh(mesh):
 
 
 def _open3d():
-    try:
-        import open3d
-    except ImportError as e:
-        raise ImportError(f"treemesh.to_open3d / from_open3d need Open3D (pip install open3d, or Debian's python3-open3d): {e}") from e
-    return open3d
+    return _optional("open3d", "to_open3d / from_open3d", "Open3D (pip install open3d, or Debian's python3-open3d)")
 
 
 def to_open3d(V, F):
